@@ -27,6 +27,7 @@ struct Flags {
   std::string image = "480x640";
   bool jpeg = false;
   std::string mode = "realtime";
+  std::string eval_mode = "lockstep";
   int64_t lockstep_timeout_ms = 2000;
   uint64_t seed = 0;
   std::string command_source;
@@ -92,7 +93,10 @@ int RecordScripted(const Flags& f) {
 
 int Eval(const Flags& f) {
   SimServiceConfig config = ServiceConfig(f);
-  config.mode = StepMode::kLockstep;
+  config.mode = ParseStepMode(f.eval_mode);
+  if (config.mode == StepMode::kFast) {
+    throw ConfigError("eval --mode must be lockstep or realtime (fast waits for no policy)");
+  }
   LcmNode node(ResolveLcmUrl(f.common.lcm_url), "msact-sim-eval");
   SimService service(config, LoadRobotConfig(f.common), &node, &DefaultClock());
   spdlog::info("waiting up to {:.0f} s for a policy to answer on {}", f.wait_for_policy_s,
@@ -134,8 +138,9 @@ int main(int argc, char** argv) {
   };
   CLI::App* run = app.add_subcommand("run", "publish CAMERA_*/ALOHA_STATE, obey ALOHA_COMMAND");
   scene_flags(run);
-  run->add_option("--scene", f.scene, "MJCF file to run instead of the built-in scene "
-                                      "(e.g. ACT's bimanual_viperx_transfer_cube.xml)");
+  run->add_option("--scene", f.scene,
+                  "MJCF file to run instead of the built-in scene "
+                  "(e.g. ACT's bimanual_viperx_transfer_cube.xml)");
   run->add_option("--mode", f.mode, "realtime, lockstep or fast")->capture_default_str();
   run->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms,
                   "lockstep: hold after waiting this long for the answer")
@@ -146,8 +151,12 @@ int main(int argc, char** argv) {
   record->add_option("--episodes", f.episodes)->capture_default_str();
   record->add_option("--episode-ticks", f.episode_ticks)->capture_default_str();
   record->add_option("--out", f.out_dir, "output directory")->required();
-  CLI::App* eval = app.add_subcommand("eval", "evaluate the policy on LCM in lockstep");
+  CLI::App* eval = app.add_subcommand("eval", "evaluate the policy over LCM");
   scene_flags(eval);
+  eval->add_option("--mode", f.eval_mode,
+                   "lockstep (each tick waits for its answer) or realtime (50 Hz wall clock; "
+                   "unanswered ticks hold the last command)")
+      ->capture_default_str();
   eval->add_option("--scene", f.scene, "MJCF file instead of the built-in scene");
   eval->add_option("--episodes", f.episodes)->capture_default_str();
   eval->add_option("--episode-ticks", f.episode_ticks)->capture_default_str();
@@ -174,9 +183,9 @@ int main(int argc, char** argv) {
     if (*eval) return Eval(f);
     if (*teleop) {
       msact::LcmNode node(msact::ResolveLcmUrl(f.common.lcm_url), "msact-sim-scripted-teleop");
-      ScriptedTeleop dut({ParseTaskId(f.task), f.seed, f.episodes, f.episode_ticks,
-                          f.control_recorder},
-                         msact::LoadRobotConfig(f.common), &node);
+      ScriptedTeleop dut(
+          {ParseTaskId(f.task), f.seed, f.episodes, f.episode_ticks, f.control_recorder},
+          msact::LoadRobotConfig(f.common), &node);
       return dut.Run();
     }
     return RunBenchmarks(f.bench_seeds);

@@ -12,6 +12,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
+const LearningRates kRates{1e-3, 1e-3, 1e-3};
+
 class CheckpointTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -47,7 +49,7 @@ void ExpectThrowsWith(const std::function<void()>& f, const std::string& fragmen
 TEST_F(CheckpointTest, SaveThenLoadGivesIdenticalOutputs) {
   MsactModel model(config_);
   // A few training steps so that batch-norm statistics and weights differ from a fresh model.
-  auto optimizer = MakeOptimizer(model, 1e-3, 1e-3, 1e-4);
+  auto optimizer = MakeOptimizer(model, kRates, 1e-4);
   std::mt19937_64 rng(1);
   const auto episodes = MakeSyntheticEpisodes(scene_);
   model->train();
@@ -122,14 +124,14 @@ std::vector<double> RunSteps(MsactModel& model, torch::optim::Optimizer& optimiz
 TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   const auto episodes = MakeSyntheticEpisodes(scene_);
   MsactModel model(config_);
-  auto optimizer = MakeOptimizer(model, 1e-3, 1e-3, 1e-4);
+  auto optimizer = MakeOptimizer(model, kRates, 1e-4);
   RunSteps(model, *optimizer, episodes, config_, 0, 3);
   TrainingState state{3, 42, R"({"note": "test"})"};
   SaveCheckpoint(Path("ckpt"), model, stats_, optimizer.get(), &state);
   const std::vector<double> uninterrupted = RunSteps(model, *optimizer, episodes, config_, 3, 6);
 
   LoadedCheckpoint resumed = LoadCheckpoint(Path("ckpt"), torch::kCPU, Variant::kMsact);
-  auto resumed_optimizer = MakeOptimizer(resumed.model, 1e-3, 1e-3, 1e-4);
+  auto resumed_optimizer = MakeOptimizer(resumed.model, kRates, 1e-4);
   const TrainingState loaded = LoadTrainingState(Path("ckpt"), resumed_optimizer.get());
   EXPECT_EQ(loaded.step, 3);
   EXPECT_EQ(loaded.seed, 42u);
@@ -142,7 +144,7 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
 
   // A fresh optimizer (no resume) diverges: the test can tell.
   LoadedCheckpoint fresh = LoadCheckpoint(Path("ckpt"), torch::kCPU);
-  auto fresh_optimizer = MakeOptimizer(fresh.model, 1e-3, 1e-3, 1e-4);
+  auto fresh_optimizer = MakeOptimizer(fresh.model, kRates, 1e-4);
   const std::vector<double> restarted =
       RunSteps(fresh.model, *fresh_optimizer, episodes, config_, 3, 6);
   EXPECT_NE(restarted.back(), uninterrupted.back());

@@ -248,7 +248,32 @@ TEST_F(MsactModelTest, BackboneFreezesStemAndLayer1LikeAct) {
     const bool frozen = item.key().rfind("conv1", 0) == 0 || item.key().rfind("layer1", 0) == 0;
     EXPECT_EQ(item.value().requires_grad(), !frozen) << item.key();
   }
-  EXPECT_GT(dut->BackboneTrainableParameters().size(), 0u);
+}
+
+TEST_F(MsactModelTest, OptimizerGivesBackboneAndAttentionTheirOwnLearningRates) {
+  MsactModel dut(TinyConfig(Variant::kMsact, 1));
+  const auto optimizer = MakeOptimizer(dut, LearningRates{1e-3, 2e-3, 3e-3}, 1e-4);
+  const auto& groups = optimizer->param_groups();
+  ASSERT_EQ(groups.size(), 3u);
+  size_t backbone = 0, attention = 0, trainable = 0;
+  for (const auto& item : dut->named_parameters()) {
+    if (!item.value().requires_grad()) continue;
+    ++trainable;
+    backbone += item.key().rfind("backbone.", 0) == 0 ? 1 : 0;
+    attention += item.key().rfind("attention.", 0) == 0 ? 1 : 0;
+  }
+  EXPECT_GT(backbone, 0u);
+  EXPECT_GT(attention, 0u);
+  EXPECT_EQ(groups[1].params().size(), backbone);
+  EXPECT_EQ(groups[2].params().size(), attention);
+  EXPECT_EQ(groups[0].params().size() + backbone + attention, trainable);
+  const double rates[3] = {1e-3, 2e-3, 3e-3};
+  for (size_t g = 0; g < 3; ++g) {
+    EXPECT_DOUBLE_EQ(static_cast<const torch::optim::AdamWOptions&>(groups[g].options()).lr(),
+                     rates[g]);
+  }
+  MsactModel act(TinyConfig(Variant::kAct, 1));
+  EXPECT_EQ(MakeOptimizer(act, LearningRates{}, 1e-4)->param_groups().size(), 2u);
 }
 
 }  // namespace

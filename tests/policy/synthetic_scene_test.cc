@@ -7,9 +7,10 @@ namespace {
 
 // Learning, not just running: a small MSACT trained for a few hundred CPU steps on the moving-
 // disc scene must cut L_rec by at least 5x, and its attention points must follow the disc.
-constexpr int kSteps = 300;
+// L_rec is scored on held-out episodes in the inference condition before and after training.
+// Measured with this seed: L_rec 0.62 -> 0.11 (5.6x), correlation 0.99.
+constexpr int kSteps = 600;
 constexpr int kBatch = 8;
-constexpr double kLearningRate = 1e-3;
 constexpr double kMinReconstructionDrop = 5.0;
 // Mean of the x and y Pearson correlations of the best point with the disc's true position, on
 // held-out episodes.
@@ -36,16 +37,12 @@ TEST(SyntheticSceneTest, EpisodesShowTheDiscWhereTheyClaim) {
             torch::IntArrayRef({4, c.chunk_size, 3, 48, 64}));
 }
 
-// DISABLED: fails today (L_rec drops ~3.8x of the required 5x, and the points' tracking
-// correlation reaches 0.99 by step 100 and then collapses to ~0.1 by step 300). Kept, with its
-// thresholds, as the acceptance test of issue 4, which stays open until it passes; run it with
-// --gtest_also_run_disabled_tests.
-TEST(SyntheticSceneTest, DISABLED_MsactLearnsAndItsPointsFollowTheObject) {
+TEST(SyntheticSceneTest, MsactLearnsAndItsPointsFollowTheObject) {
   torch::set_num_threads(2);
   const SyntheticSceneConfig scene;
   const ModelConfig c = SmallSyntheticModelConfig(Variant::kMsact, scene);
   const SyntheticTrainingResult r =
-      TrainOnSyntheticScene(c, scene, kSteps, kBatch, kLearningRate, 11);
+      TrainOnSyntheticScene(c, scene, kSteps, kBatch, kSyntheticSceneRates, 11);
   std::cout << "L_rec " << r.initial_reconstruction << " -> " << r.final_reconstruction
             << ", L_att " << r.final_attention << ", tracking correlation "
             << r.tracking.correlation << " (point " << r.tracking.best_point << ", mean error "

@@ -88,6 +88,7 @@ class TrainerTest : public ::testing::Test {
     c.batch_size = 2;
     c.lr = 1e-3;
     c.backbone_lr = 1e-3;
+    c.attention_lr = 1e-4;
     c.threads = 1;
     c.seed = 9;
     c.validation_interval = 3;

@@ -116,7 +116,7 @@ Timing TimeVariant(Variant variant, const BenchOptions& options, const torch::De
   }
   if (options.train_iterations > 0) {
     model->train();
-    auto optimizer = MakeOptimizer(model, 1e-5, 1e-5, 1e-4);
+    auto optimizer = MakeOptimizer(model, LearningRates{}, 1e-4);
     const ModelInput input = RandomInput(config, options.train_batch_size, device);
     const TrainingTargets targets = RandomTargets(config, options.train_batch_size, device);
     TrainStep(model, *optimizer, input, targets);  // warm-up
@@ -136,15 +136,24 @@ int RunTracking(const BenchOptions& options, std::ostream& out) {
   const SyntheticSceneConfig scene;
   out << "tracking figure: " << ToString(variant) << ", synthetic scene " << scene.height_px << "x"
       << scene.width_px << ", " << options.tracking_steps << " steps, batch 8\n";
-  for (double att_weight : {1.0, 0.0}) {
+  struct Row {
+    const char* label;
+    double attention_loss_weight;
+    bool detach_attention_targets;
+  };
+  for (const Row& row :
+       {Row{"with L_att:", 1.0, false}, Row{"with L_att, detached targets:", 1.0, true},
+        Row{"without L_att:", 0.0, false}}) {
     ModelConfig config = SmallSyntheticModelConfig(variant, scene);
-    config.attention_loss_weight = att_weight;
+    config.attention_loss_weight = row.attention_loss_weight;
+    config.detach_attention_targets = row.detach_attention_targets;
     const SyntheticTrainingResult r =
-        TrainOnSyntheticScene(config, scene, options.tracking_steps, 8, 1e-3, 7);
-    out << (att_weight > 0 ? "  with L_att:    " : "  without L_att: ") << std::fixed
-        << std::setprecision(3) << "correlation " << r.tracking.correlation << ", mean error "
-        << r.tracking.mean_error << " (point " << r.tracking.best_point << "), L_rec "
-        << r.initial_reconstruction << " -> " << r.final_reconstruction << "\n";
+        TrainOnSyntheticScene(config, scene, options.tracking_steps, 8, kSyntheticSceneRates, 7);
+    out << "  " << std::left << std::setw(30) << row.label << std::fixed << std::setprecision(3)
+        << "correlation " << r.tracking.correlation << ", mean error " << r.tracking.mean_error
+        << " (point " << r.tracking.best_point << "), L_rec " << r.initial_reconstruction << " -> "
+        << r.final_reconstruction << "\n"
+        << std::flush;
   }
   return 0;
 }

@@ -20,14 +20,15 @@ struct BenchOptions {
   int iterations = 20;  ///< timed inference forward passes
   int train_batch_size = 8;
   int train_iterations = 2;  ///< timed training steps (after one warm-up step)
-  bool tracking = false;     ///< instead: tracking figure with and without L_att
-  int tracking_steps = 300;
+  bool tracking = false;     ///< instead: tracking figure with L_att, detached targets, no L_att
+  int tracking_steps = 600;
 };
 
 /// Runs the benchmark, printing to `out`: the BLAS libraries loaded, then for ACT and (unless
 /// the variant is ACT) the chosen variant, inference p50/p99/mean [ms] and the training step
 /// time [ms] at the batch size, then the variant/ACT ratios measured in this same run. With
-/// `tracking`, instead trains a small model on the synthetic scene with and without L_att and
+/// `tracking`, instead trains a small model on the synthetic scene with L_att, with L_att on
+/// detached targets and without L_att, and
 /// prints the tracking figure (see MeasureTracking). Returns a process exit code; configuration
 /// errors throw PolicyConfigError. Sets torch's global thread count. Call from one thread.
 int RunBench(const BenchOptions& options, std::ostream& out);

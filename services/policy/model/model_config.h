@@ -73,11 +73,14 @@ struct ModelConfig {
 
   double kl_weight = 10.0;             ///< beta
   double attention_loss_weight = 1.0;  ///< weight of L_att (0 trains "without L_att")
-  /// true (default): the points the MSA extracts from the ground-truth future frames are a
-  /// stop-gradient target, so L_att trains the predictor (and, through the current frame's point
-  /// tokens, the MSA) but cannot pull the MSA towards constant points to make the target easy.
-  /// false: gradient also flows into the MSA through the targets.
-  bool detach_attention_targets = true;
+  /// Whether the points the (weight-shared) MSA extracts from the ground-truth future frames are
+  /// a stop-gradient target. The paper leaves this open. false (default): L_att also trains the
+  /// MSA through the targets, so the module is pulled towards points whose motion the decoder
+  /// can predict from the current frame. Measured on the synthetic scene (SyntheticSceneTest):
+  /// with the gradient, the points lock onto the moving object within 50 steps and stay there
+  /// (correlation 0.997 at step 600); with detached targets they lock on and then drift to the
+  /// static background by step ~175 (correlation ~0.1), as they do with no L_att at all.
+  bool detach_attention_targets = false;
 
   int num_attention_cameras() const {
     return variant == Variant::kAct ? 0 : static_cast<int>(attention_camera_names.size());

@@ -83,20 +83,25 @@ class BasicBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(BasicBlock);
 
-// DETR post-norm encoder layer: positions are added to queries and keys of every layer.
+torch::nn::MultiheadAttention MakeAttention(const ModelConfig& c) {
+  return torch::nn::MultiheadAttention(
+      torch::nn::MultiheadAttentionOptions(c.hidden_dim, c.num_heads).dropout(c.dropout));
+}
+
+torch::nn::LayerNorm MakeNorm(const ModelConfig& c) {
+  return torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim}));
+}
+
+// DETR post-norm encoder layer: positions are added to queries and keys of every layer. Member
+// names are PyTorch's (self_attn, linear1, norm1, ...), as in ACT's checkpoints.
 class EncoderLayerImpl : public torch::nn::Module {
  public:
   explicit EncoderLayerImpl(const ModelConfig& c)
-      : self_attn_(register_module(
-            "self_attn", torch::nn::MultiheadAttention(
-                             torch::nn::MultiheadAttentionOptions(c.hidden_dim, c.num_heads)
-                                 .dropout(c.dropout)))),
+      : self_attn_(register_module("self_attn", MakeAttention(c))),
         linear1_(register_module("linear1", torch::nn::Linear(c.hidden_dim, c.feedforward_dim))),
         linear2_(register_module("linear2", torch::nn::Linear(c.feedforward_dim, c.hidden_dim))),
-        norm1_(register_module("norm1",
-                               torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim})))),
-        norm2_(register_module("norm2",
-                               torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim})))),
+        norm1_(register_module("norm1", MakeNorm(c))),
+        norm2_(register_module("norm2", MakeNorm(c))),
         dropout_(register_module("dropout", torch::nn::Dropout(c.dropout))) {}
 
   // src (L, B, D), pos (L, 1 or B, D), key_padding_mask (B, L) bool or undefined.
@@ -120,22 +125,13 @@ TORCH_MODULE(EncoderLayer);
 class DecoderLayerImpl : public torch::nn::Module {
  public:
   explicit DecoderLayerImpl(const ModelConfig& c)
-      : self_attn_(register_module(
-            "self_attn", torch::nn::MultiheadAttention(
-                             torch::nn::MultiheadAttentionOptions(c.hidden_dim, c.num_heads)
-                                 .dropout(c.dropout)))),
-        cross_attn_(register_module(
-            "multihead_attn", torch::nn::MultiheadAttention(
-                                  torch::nn::MultiheadAttentionOptions(c.hidden_dim, c.num_heads)
-                                      .dropout(c.dropout)))),
+      : self_attn_(register_module("self_attn", MakeAttention(c))),
+        cross_attn_(register_module("multihead_attn", MakeAttention(c))),
         linear1_(register_module("linear1", torch::nn::Linear(c.hidden_dim, c.feedforward_dim))),
         linear2_(register_module("linear2", torch::nn::Linear(c.feedforward_dim, c.hidden_dim))),
-        norm1_(register_module("norm1",
-                               torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim})))),
-        norm2_(register_module("norm2",
-                               torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim})))),
-        norm3_(register_module("norm3",
-                               torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim})))),
+        norm1_(register_module("norm1", MakeNorm(c))),
+        norm2_(register_module("norm2", MakeNorm(c))),
+        norm3_(register_module("norm3", MakeNorm(c))),
         dropout_(register_module("dropout", torch::nn::Dropout(c.dropout))) {}
 
   // tgt (K, B, D), memory (L, B, D), pos (L, 1, D), query_pos (K, 1, D).
@@ -528,31 +524,30 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
   return loss;
 }
 
-std::vector<torch::Tensor> MsactModelImpl::BackboneTrainableParameters() {
-  std::vector<torch::Tensor> out;
-  for (auto& p : backbone_->parameters()) {
-    if (p.requires_grad()) out.push_back(p);
-  }
-  return out;
-}
-
-std::unique_ptr<torch::optim::AdamW> MakeOptimizer(MsactModel& model, double lr, double backbone_lr,
+std::unique_ptr<torch::optim::AdamW> MakeOptimizer(MsactModel& model, const LearningRates& lr,
                                                    double weight_decay) {
-  std::vector<torch::Tensor> backbone = model->BackboneTrainableParameters();
-  std::vector<torch::Tensor> rest;
+  std::vector<torch::Tensor> rest, backbone, attention;
   for (auto& item : model->named_parameters()) {
-    if (item.value().requires_grad() && item.key().rfind("backbone.", 0) != 0) {
+    if (!item.value().requires_grad()) continue;
+    const std::string& name = item.key();
+    if (name.rfind("backbone.", 0) == 0) {
+      backbone.push_back(item.value());
+    } else if (name.rfind("attention.", 0) == 0) {
+      attention.push_back(item.value());
+    } else {
       rest.push_back(item.value());
     }
   }
   using torch::optim::AdamWOptions;
+  const auto options = [&](double rate) {
+    return std::make_unique<AdamWOptions>(AdamWOptions(rate).weight_decay(weight_decay));
+  };
   std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(rest,
-                      std::make_unique<AdamWOptions>(AdamWOptions(lr).weight_decay(weight_decay)));
-  groups.emplace_back(backbone, std::make_unique<AdamWOptions>(
-                                    AdamWOptions(backbone_lr).weight_decay(weight_decay)));
+  groups.emplace_back(rest, options(lr.main));
+  groups.emplace_back(backbone, options(lr.backbone));
+  if (!attention.empty()) groups.emplace_back(attention, options(lr.attention));
   return std::make_unique<torch::optim::AdamW>(std::move(groups),
-                                               AdamWOptions(lr).weight_decay(weight_decay));
+                                               AdamWOptions(lr.main).weight_decay(weight_decay));
 }
 
 LossValues ToValues(const LossTerms& terms) {

@@ -148,8 +148,6 @@ class MsactModelImpl : public torch::nn::Module {
   torch::Tensor ExtractPoints(int attention_index, const torch::Tensor& frames);
 
   const ModelConfig& config() const { return config_; }
-  /// Parameters of the ResNet18 that train (layer2..4), for their own learning rate.
-  std::vector<torch::Tensor> BackboneTrainableParameters();
   ResNet18Backbone& backbone() { return backbone_; }
 
  private:
@@ -182,8 +180,20 @@ class MsactModelImpl : public torch::nn::Module {
 };
 TORCH_MODULE(MsactModel);
 
-/// AdamW over the trainable parameters: the backbone's with `backbone_lr`, the rest with `lr`.
-std::unique_ptr<torch::optim::AdamW> MakeOptimizer(MsactModel& model, double lr, double backbone_lr,
+/// Learning rates of MakeOptimizer's parameter groups. The paper trains everything at 1e-5.
+struct LearningRates {
+  double main = 1e-5;      ///< transformer, CVAE encoder, projections and heads
+  double backbone = 1e-5;  ///< ResNet18 layer2..4
+  /// The attention-point modules. Their soft-argmax at T = 0.001 passes gradient through a few
+  /// near-tied pixels only; Adam scales those small, noisy gradients up to full-size steps, so at
+  /// a high learning rate the points random-walk off what they found. On the synthetic scene at
+  /// main = 1e-3 the points held on the object with attention = 1e-4 and were lost with 1e-3.
+  double attention = 1e-5;
+};
+
+/// AdamW over the trainable parameters in three groups, in this order: the rest (main), the
+/// backbone's, and the attention modules' (that group only when the variant has any).
+std::unique_ptr<torch::optim::AdamW> MakeOptimizer(MsactModel& model, const LearningRates& lr,
                                                    double weight_decay);
 
 /// Plain values of one step's losses (for logs and CSV).

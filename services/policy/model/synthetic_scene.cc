@@ -25,6 +25,23 @@ torch::Tensor RenderFrame(const torch::Tensor& background, double x, double y, i
   return torch::where(disc, red, background);
 }
 
+constexpr int kHeldOutBatches = 4;
+constexpr int kHeldOutBatchSize = 16;
+
+// Mean L_rec over `batches` in eval mode (z = 0, no dropout); the model's mode is restored.
+double HeldOutReconstruction(MsactModel& model, const std::vector<SyntheticBatch>& batches) {
+  const bool was_training = model->is_training();
+  model->eval();
+  torch::NoGradGuard no_grad;
+  double sum = 0;
+  for (const SyntheticBatch& batch : batches) {
+    const ModelOutput output = model->Forward(batch.input);
+    sum += model->ComputeLoss(output, batch.targets).reconstruction.item<double>();
+  }
+  model->train(was_training);
+  return sum / static_cast<double>(batches.size());
+}
+
 double Pearson(const torch::Tensor& a, const torch::Tensor& b) {
   const torch::Tensor da = a - a.mean(), db = b - b.mean();
   const double denom = std::sqrt(da.pow(2).sum().item<double>() * db.pow(2).sum().item<double>());
@@ -146,6 +163,8 @@ ModelConfig SmallSyntheticModelConfig(Variant variant, const SyntheticSceneConfi
   c.num_decoder_layers = 2;
   c.chunk_size = 8;
   c.latent_dim = 8;
+  // A few hundred steps of a model this small fit the scene faster without dropout.
+  c.dropout = 0.0;
   c.num_points = 4;
   c.attention_image_height_px = scene.height_px / 2;
   c.attention_image_width_px = scene.width_px / 2;
@@ -156,30 +175,37 @@ ModelConfig SmallSyntheticModelConfig(Variant variant, const SyntheticSceneConfi
 
 SyntheticTrainingResult TrainOnSyntheticScene(const ModelConfig& model_config,
                                               const SyntheticSceneConfig& scene, int steps,
-                                              int batch_size, double lr, uint64_t seed) {
+                                              int batch_size, const LearningRates& lr,
+                                              uint64_t seed) {
   if (steps < 1) throw PolicyConfigError("steps must be >= 1");
   torch::manual_seed(seed);
   MsactModel model(model_config);
   model->train();
-  auto optimizer = MakeOptimizer(model, lr, lr, 1e-4);
+  auto optimizer = MakeOptimizer(model, lr, 1e-4);
   const std::vector<SyntheticEpisode> train = MakeSyntheticEpisodes(scene);
   SyntheticSceneConfig held_out_scene = scene;
   held_out_scene.seed = scene.seed + 1000;
   held_out_scene.num_episodes = std::max(2, scene.num_episodes / 4);
   const std::vector<SyntheticEpisode> held_out = MakeSyntheticEpisodes(held_out_scene);
 
+  // Fixed held-out batches, scored before and after training in the inference condition.
+  std::mt19937_64 held_out_rng(seed + 1);
+  std::vector<SyntheticBatch> held_out_batches;
+  for (int i = 0; i < kHeldOutBatches; ++i) {
+    held_out_batches.push_back(
+        SampleSyntheticBatch(held_out, model_config, kHeldOutBatchSize, &held_out_rng));
+  }
+  SyntheticTrainingResult result;
+  result.initial_reconstruction = HeldOutReconstruction(model, held_out_batches);
+
   std::mt19937_64 rng(seed);
   const int window = std::max(1, steps / 10);
-  SyntheticTrainingResult result;
   for (int step = 0; step < steps; ++step) {
     const SyntheticBatch batch = SampleSyntheticBatch(train, model_config, batch_size, &rng);
     const LossValues loss = TrainStep(model, *optimizer, batch.input, batch.targets);
-    if (step < window) result.initial_reconstruction += loss.reconstruction / window;
-    if (step >= steps - window) {
-      result.final_reconstruction += loss.reconstruction / window;
-      result.final_attention += loss.attention / window;
-    }
+    if (step >= steps - window) result.final_attention += loss.attention / window;
   }
+  result.final_reconstruction = HeldOutReconstruction(model, held_out_batches);
   if (model_config.num_attention_cameras() > 0) result.tracking = MeasureTracking(model, held_out);
   return result;
 }

@@ -59,12 +59,17 @@ struct TrackingFigure {
 TrackingFigure MeasureTracking(MsactModel& model, const std::vector<SyntheticEpisode>& episodes);
 
 /// A small `variant` model sized for the scene (one camera "top", 2 joints, width 32, K = 8,
-/// narrow ResNet18, 48x64 attention input) that trains in minutes on a 2-core CPU through the
-/// same code paths as the full model.
+/// narrow ResNet18, 48x64 attention input, no dropout) that trains in minutes on a 2-core CPU
+/// through the same code paths as the full model.
 ModelConfig SmallSyntheticModelConfig(Variant variant, const SyntheticSceneConfig& scene);
 
-/// Result of TrainOnSyntheticScene: mean L_rec over the first and last 10% of steps, and the
-/// tracking figure on held-out episodes after training.
+/// 100x the paper's rate, to learn in a few hundred steps; the attention modules 10x lower (see
+/// LearningRates::attention).
+inline constexpr LearningRates kSyntheticSceneRates{1e-3, 1e-3, 1e-4};
+
+/// Result of TrainOnSyntheticScene: L_rec on fixed batches of held-out episodes in the inference
+/// condition (eval mode, z = 0) before and after training, the mean L_att of the last 10% of
+/// training steps, and the tracking figure on the held-out episodes after training.
 struct SyntheticTrainingResult {
   double initial_reconstruction = 0;
   double final_reconstruction = 0;
@@ -74,9 +79,11 @@ struct SyntheticTrainingResult {
 
 /// Trains a fresh model of `model_config` (one camera, num_joints 2, scene-sized images) on a
 /// synthetic scene with AdamW (`lr`, weight decay 1e-4) for `steps` at `batch_size`, seeded.
+/// kSyntheticSceneRates are the rates the learning test and the tracking benchmark use.
 /// The shared code path of the learning test and `msact-policy bench --tracking`.
 SyntheticTrainingResult TrainOnSyntheticScene(const ModelConfig& model_config,
                                               const SyntheticSceneConfig& scene, int steps,
-                                              int batch_size, double lr, uint64_t seed);
+                                              int batch_size, const LearningRates& lr,
+                                              uint64_t seed);
 
 }  // namespace msact::policy

@@ -45,6 +45,9 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   cmd->add_option("--batch", c.batch_size, "batch size");
   cmd->add_option("--lr", c.lr, "AdamW learning rate");
   cmd->add_option("--backbone-lr", c.backbone_lr, "learning rate of ResNet18 layer2..4");
+  cmd->add_option(
+      "--attention-lr", c.attention_lr,
+      "learning rate of the attention-point modules (keep it <= 1e-4 when raising --lr)");
   cmd->add_option("--weight-decay", c.weight_decay, "AdamW weight decay");
   cmd->add_option("--seed", c.seed, "seed of the split, sampling, dropout and CVAE noise");
   cmd->add_option("--device", c.device, "cpu | cuda | cuda:N");

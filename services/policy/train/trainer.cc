@@ -41,8 +41,9 @@ std::string RunJson(const TrainConfig& c) {
   std::ostringstream s;
   s << "{\"episode_dir\": \"" << c.episode_dir << "\", \"steps\": " << c.steps
     << ", \"batch_size\": " << c.batch_size << ", \"lr\": " << c.lr
-    << ", \"backbone_lr\": " << c.backbone_lr << ", \"weight_decay\": " << c.weight_decay
-    << ", \"resnet18_weights\": \"" << c.resnet18_weights << "\"}";
+    << ", \"backbone_lr\": " << c.backbone_lr << ", \"attention_lr\": " << c.attention_lr
+    << ", \"weight_decay\": " << c.weight_decay << ", \"resnet18_weights\": \""
+    << c.resnet18_weights << "\"}";
   return s.str();
 }
 
@@ -164,7 +165,9 @@ TrainSummary Train(const TrainConfig& config) {
   }
   model->to(device);
   model->train();
-  auto optimizer = MakeOptimizer(model, config.lr, config.backbone_lr, config.weight_decay);
+  auto optimizer =
+      MakeOptimizer(model, LearningRates{config.lr, config.backbone_lr, config.attention_lr},
+                    config.weight_decay);
   int64_t start_step = 0;
   uint64_t seed = config.seed;
   if (resumed) {

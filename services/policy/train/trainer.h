@@ -18,7 +18,8 @@ struct TrainConfig {
   int64_t steps = 100000;
   int batch_size = 8;
   double lr = 1e-5;
-  double backbone_lr = 1e-5;  ///< ACT trains layer2..4 of the ResNet18 at this rate
+  double backbone_lr = 1e-5;   ///< ACT trains layer2..4 of the ResNet18 at this rate
+  double attention_lr = 1e-5;  ///< the attention-point modules (see LearningRates::attention)
   double weight_decay = 1e-4;
   uint64_t seed = 0;
   std::string device = "cpu";  ///< "cpu", "cuda", "cuda:N"

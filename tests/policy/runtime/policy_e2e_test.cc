@@ -1,12 +1,13 @@
 // The whole loop over real LCM, each part its own process: scripted episodes from msact-sim, a
 // tiny MSACT trained on them by msact-policy train, then msact-policy serve answering msact-sim
-// eval in lockstep. Every tick must be answered, and POLICY_ATTENTION must carry points inside
-// the image.
+// eval, once in lockstep and once in realtime. Ticks must be answered, and POLICY_ATTENTION must
+// carry points inside the image.
 #include <gtest/gtest.h>
 #include <signal.h>
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "msact/attention_points_t.hpp"
@@ -23,67 +24,145 @@ using testing::WaitProcess;
 
 int RunToEnd(std::vector<std::string> args) { return WaitProcess(SpawnProcess(std::move(args))); }
 
-TEST(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimOverLcm) {
-  const testing::ScopedTempDir temp("msact_policy_e2e");
-  const fs::path& dir = temp.path();
-  const std::string url = testing::UniqueUdpmUrl(35000);
-  ASSERT_EQ(RunToEnd({MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes", "2",
-                 "--episode-ticks", "80", "--out", (dir / "demos").string(), "--cameras", "top",
-                 "--image", "48x64", "--log-level", "warn"}),
-            0);
-  std::ofstream(dir / "model.json") << R"({"backbone_base_channels": 8, "hidden_dim": 32,
-      "num_heads": 2, "feedforward_dim": 64, "num_encoder_layers": 1, "num_decoder_layers": 1,
-      "chunk_size": 10, "num_points": 3, "attention_image_height_px": 48,
-      "attention_image_width_px": 64, "attention_stage_channels": [8, 8, 8]})";
-  ASSERT_EQ(RunToEnd({MSACT_POLICY_BINARY, "train", "--episodes", (dir / "demos").string(), "--output",
-                 (dir / "run").string(), "--variant", "msact", "--cameras", "top", "--image",
-                 "48x64", "--model-config", (dir / "model.json").string(), "--steps", "20",
-                 "--batch", "4", "--threads", "1", "--validation-fraction", "0",
-                 "--log-level", "warn"}),
-            0);
-  ASSERT_TRUE(fs::exists(dir / "run" / "final" / "config.json"));
-
-  LcmNode node(url, "policy-e2e-test");
-  std::vector<attention_points_t> attention;
-  node.Subscribe<attention_points_t>(
-      "POLICY_ATTENTION",
-      [&](const attention_points_t& m, const ReceiveInfo&) { attention.push_back(m); }, 1000);
-  const pid_t policy = SpawnProcess({MSACT_POLICY_BINARY, "serve", "--checkpoint",
-                              (dir / "run" / "final").string(), "--lcm-url", url, "--threads", "1",
-                              "--log-level", "warn"});
-  ASSERT_GT(policy, 0);
-  const pid_t eval = SpawnProcess({MSACT_SIM_BINARY, "eval", "--lcm-url", url, "--task", "transfer_cube",
-                            "--episodes", "1", "--episode-ticks", "40", "--cameras", "top",
-                            "--image", "48x64", "--json", (dir / "eval.json").string(),
-                            "--wait-for-policy-s", "60", "--log-level", "warn"});
-  ASSERT_GT(eval, 0);
-  int eval_status = -1;
-  for (;;) {
-    node.HandleFor(10);
-    eval_status = testing::PollProcess(eval);
-    if (eval_status != -2) break;
+class PolicyEndToEndTest : public ::testing::Test {
+ protected:
+  // Recording and training are the slow part: one checkpoint serves every case this process
+  // runs (ctest runs each case in a process of its own).
+  static void SetUpTestSuite() {
+    temp_ = std::make_unique<testing::ScopedTempDir>("msact_policy_e2e");
+    const fs::path& dir = temp_->path();
+    ASSERT_EQ(
+        RunToEnd({MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes", "2",
+                  "--episode-ticks", "80", "--out", (dir / "demos").string(), "--cameras", "top",
+                  "--image", "48x64", "--log-level", "warn"}),
+        0);
+    std::ofstream(dir / "model.json") << R"({"backbone_base_channels": 8, "hidden_dim": 32,
+        "num_heads": 2, "feedforward_dim": 64, "num_encoder_layers": 1, "num_decoder_layers": 1,
+        "chunk_size": 10, "num_points": 3, "attention_image_height_px": 48,
+        "attention_image_width_px": 64, "attention_stage_channels": [8, 8, 8]})";
+    ASSERT_EQ(RunToEnd({MSACT_POLICY_BINARY,
+                        "train",
+                        "--episodes",
+                        (dir / "demos").string(),
+                        "--output",
+                        (dir / "run").string(),
+                        "--variant",
+                        "msact",
+                        "--cameras",
+                        "top",
+                        "--image",
+                        "48x64",
+                        "--model-config",
+                        (dir / "model.json").string(),
+                        "--steps",
+                        "20",
+                        "--batch",
+                        "4",
+                        "--threads",
+                        "1",
+                        "--validation-fraction",
+                        "0",
+                        "--log-level",
+                        "warn"}),
+              0);
   }
-  node.HandleFor(100);
-  kill(policy, SIGTERM);
-  EXPECT_EQ(eval_status, 0);
-  EXPECT_EQ(WaitProcess(policy), 0);
+  static void TearDownTestSuite() { temp_.reset(); }
 
-  std::ifstream report_file(dir / "eval.json");
-  ASSERT_TRUE(report_file.good());
-  const auto report = nlohmann::json::parse(report_file);
-  EXPECT_EQ(report["per_episode"][0]["ticks"], 40);
-  EXPECT_EQ(report["per_episode"][0]["answered_ticks"], 40) << "a tick went unanswered";
-  ASSERT_GE(attention.size(), 40u);
-  for (const auto& a : attention) {
-    ASSERT_EQ(a.num_cameras, 1);
-    EXPECT_EQ(a.image_width[0], 64);
-    for (int n = 0; n < a.num_points; ++n) {
-      EXPECT_GE(a.points_xy[0][n][0], 0.f);
-      EXPECT_LE(a.points_xy[0][n][0], 1.f);
-      EXPECT_GE(a.points_px[0][n][1], 0.f);
-      EXPECT_LE(a.points_px[0][n][1], 47.f);
+  void SetUp() override {
+    ASSERT_TRUE(fs::exists(checkpoint() / "config.json")) << "training in SetUpTestSuite failed";
+  }
+
+  static fs::path checkpoint() { return temp_->path() / "run" / "final"; }
+
+  // Serves the checkpoint against `msact-sim eval --mode mode` for one episode of `ticks`;
+  // returns the eval report and collects POLICY_ATTENTION into attention_.
+  nlohmann::json Evaluate(const std::string& mode, int ticks) {
+    // The cases run one after the other, so they may share this process's port.
+    const std::string url = testing::UniqueUdpmUrl(35000);
+    LcmNode node(url, "policy-e2e-test");
+    node.Subscribe<attention_points_t>(
+        "POLICY_ATTENTION",
+        [&](const attention_points_t& m, const ReceiveInfo&) { attention_.push_back(m); }, 1000);
+    const pid_t policy =
+        SpawnProcess({MSACT_POLICY_BINARY, "serve", "--checkpoint", checkpoint().string(),
+                      "--lcm-url", url, "--threads", "1", "--log-level", "warn"});
+    EXPECT_GT(policy, 0);
+    const fs::path report_path = temp_->path() / ("eval_" + mode + ".json");
+    const pid_t eval = SpawnProcess({MSACT_SIM_BINARY,
+                                     "eval",
+                                     "--mode",
+                                     mode,
+                                     "--lcm-url",
+                                     url,
+                                     "--task",
+                                     "transfer_cube",
+                                     "--episodes",
+                                     "1",
+                                     "--episode-ticks",
+                                     std::to_string(ticks),
+                                     "--cameras",
+                                     "top",
+                                     "--image",
+                                     "48x64",
+                                     "--json",
+                                     report_path.string(),
+                                     "--wait-for-policy-s",
+                                     "60",
+                                     "--log-level",
+                                     "warn"});
+    EXPECT_GT(eval, 0);
+    int eval_status = -1;
+    for (;;) {
+      node.HandleFor(10);
+      eval_status = testing::PollProcess(eval);
+      if (eval_status != -2) break;
+    }
+    node.HandleFor(100);
+    kill(policy, SIGTERM);
+    EXPECT_EQ(eval_status, 0);
+    EXPECT_EQ(WaitProcess(policy), 0);
+    std::ifstream report_file(report_path);
+    EXPECT_TRUE(report_file.good());
+    return report_file.good() ? nlohmann::json::parse(report_file) : nlohmann::json{};
+  }
+
+  void ExpectAttentionInsideTheImage(size_t at_least) const {
+    ASSERT_GE(attention_.size(), at_least);
+    for (const auto& a : attention_) {
+      ASSERT_EQ(a.num_cameras, 1);
+      EXPECT_EQ(a.image_width[0], 64);
+      for (int n = 0; n < a.num_points; ++n) {
+        EXPECT_GE(a.points_xy[0][n][0], 0.f);
+        EXPECT_LE(a.points_xy[0][n][0], 1.f);
+        EXPECT_GE(a.points_px[0][n][1], 0.f);
+        EXPECT_LE(a.points_px[0][n][1], 47.f);
+      }
     }
   }
+
+  static std::unique_ptr<testing::ScopedTempDir> temp_;
+  std::vector<attention_points_t> attention_;
+};
+
+std::unique_ptr<testing::ScopedTempDir> PolicyEndToEndTest::temp_;
+
+TEST_F(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimInLockstep) {
+  const nlohmann::json report = Evaluate("lockstep", 40);
+  ASSERT_TRUE(report.contains("per_episode"));
+  EXPECT_EQ(report["per_episode"][0]["ticks"], 40);
+  EXPECT_EQ(report["per_episode"][0]["answered_ticks"], 40) << "a tick went unanswered";
+  ExpectAttentionInsideTheImage(40);
+}
+
+// On the 50 Hz wall clock the policy answers every state from its ensembled chunks, however
+// long an inference takes; a tick goes unanswered only when the command misses the 20 ms tick.
+TEST_F(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimInRealtime) {
+  const int ticks = 100;
+  const nlohmann::json report = Evaluate("realtime", ticks);
+  ASSERT_TRUE(report.contains("per_episode"));
+  EXPECT_EQ(report["per_episode"][0]["ticks"], ticks);
+  EXPECT_GE(report["per_episode"][0]["answered_ticks"].get<int>(), ticks * 9 / 10);
+  ExpectAttentionInsideTheImage(1);
 }
 
 }  // namespace
