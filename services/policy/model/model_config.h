@@ -75,11 +75,11 @@ struct ModelConfig {
   double attention_loss_weight = 1.0;  ///< weight of L_att (0 trains "without L_att")
   /// Whether the points the (weight-shared) MSA extracts from the ground-truth future frames are
   /// a stop-gradient target. The paper leaves this open. false (default): L_att also trains the
-  /// MSA through the targets, so the module is pulled towards points whose motion the decoder
-  /// can predict from the current frame. Measured on the synthetic scene (SyntheticSceneTest):
-  /// with the gradient, the points lock onto the moving object within 50 steps and stay there
-  /// (correlation 0.997 at step 600); with detached targets they lock on and then drift to the
-  /// static background by step ~175 (correlation ~0.1), as they do with no L_att at all.
+  /// MSA through the targets, pulling it towards points whose motion the decoder can predict
+  /// from the current frame. On the synthetic scene (`msact-policy bench --tracking`, seed 7)
+  /// both settings track the object (correlation 0.996 / 0.992), and L_rec fell further with the
+  /// gradient (0.636 -> 0.090) than with detached targets (-> 0.151). At a 10x higher attention
+  /// learning rate, detached targets lost the object by step ~175 where the gradient held on.
   bool detach_attention_targets = false;
 
   int num_attention_cameras() const {

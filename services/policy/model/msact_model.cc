@@ -159,6 +159,28 @@ torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
       torch::nn::BatchNorm2d(out), torch::nn::ReLU());
 }
 
+// On CPU, torch::nn::Conv2d runs through oneDNN, which spends far longer re-laying-out the few
+// channels of the attention module's convolutions (3 to 128, at 120x160) than computing them:
+// one MSA pass took 18 ms that way and 4 ms through ATen's im2col + BLAS convolution, which is
+// what runs here on CPU (same weights, same arithmetic, differentiable). Elsewhere (CUDA) the
+// module's own forward, i.e. cuDNN.
+torch::Tensor ForwardSmallConv(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
+  if (!x.is_cpu()) return conv.forward(x);
+  const auto& o = conv.options;
+  const auto& padding = c10::get<torch::ExpandingArray<2>>(o.padding());
+  return at::thnn_conv2d(x, conv.weight, *o.kernel_size(),
+                         conv.bias.defined() ? c10::optional<torch::Tensor>(conv.bias)
+                                             : c10::optional<torch::Tensor>(),
+                         *o.stride(), *padding);
+}
+
+// One MSA/SA stage (a ConvBnRelu Sequential) through ForwardSmallConv.
+torch::Tensor ForwardStage(torch::nn::Sequential& stage, const torch::Tensor& x) {
+  auto& conv = *std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(stage->ptr(0));
+  auto& norm = *std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(stage->ptr(1));
+  return torch::relu(norm.forward(ForwardSmallConv(conv, x)));
+}
+
 // Masked mean of |a - b| over entries where `valid` (broadcastable to a) is 1.
 torch::Tensor MaskedL1(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& valid) {
   const torch::Tensor weight = valid.expand_as(a);
@@ -297,16 +319,18 @@ torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
   std::vector<torch::Tensor> stage_out;
   torch::Tensor x = images;
   for (auto& stage : stages_) {
-    x = stage->forward(x);
+    x = ForwardStage(stage, x);
     stage_out.push_back(x);
   }
-  if (variant_ == Variant::kSa) return fuse_norm_(query_projs_[0](stage_out.back()));
+  if (variant_ == Variant::kSa) {
+    return fuse_norm_(ForwardSmallConv(*query_projs_[0], stage_out.back()));
+  }
 
   const int64_t h = images.size(2), w = images.size(3);
-  const torch::Tensor key = key_proj_(images);  // (B, N, H, W)
+  const torch::Tensor key = ForwardSmallConv(*key_proj_, images);  // (B, N, H, W)
   torch::Tensor sum;
   for (size_t s = 0; s < stage_out.size(); ++s) {
-    torch::Tensor query = query_projs_[s](stage_out[s]);
+    torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]);
     if (query.size(2) != h || query.size(3) != w) {
       auto options = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w});
       if (query_resize_ == QueryResize::kBilinear) {
