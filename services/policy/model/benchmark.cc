@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <memory>
 #include <set>
 #include <vector>
 
@@ -19,10 +20,6 @@ namespace {
 
 constexpr const char* kBenchCameras[] = {"top", "front", "left_wrist", "right_wrist"};
 constexpr int kMaxBenchCameras = 4;
-
-struct Timing {
-  double p50_ms = 0, p99_ms = 0, mean_ms = 0, train_step_ms = 0;
-};
 
 double Percentile(std::vector<double> values, double q) {
   std::sort(values.begin(), values.end());
@@ -92,43 +89,61 @@ TrainingTargets RandomTargets(const ModelConfig& c, int batch, const torch::Devi
   return targets;
 }
 
-Timing TimeVariant(Variant variant, const BenchOptions& options, const torch::Device& device) {
+// One model under test with its inputs. The subjects of a run are timed in alternation, pass by
+// pass, so that a change in the machine's load (a build, another job) hits them alike and their
+// ratio stays meaningful on a noisy machine.
+struct Subject {
+  Variant variant = Variant::kAct;
+  MsactModel model{nullptr};
+  ModelInput input;
+  ModelInput train_input;
+  TrainingTargets train_targets;
+  std::unique_ptr<torch::optim::AdamW> optimizer;
+  std::vector<double> forward_ms, train_step_ms;
+};
+
+Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::Device& device) {
   const ModelConfig config = BenchModelConfig(variant, options);
   torch::manual_seed(0);
-  MsactModel model(config);
-  model->to(device);
-  Stopwatch watch(device);
-  Timing timing;
-  {
-    model->eval();
-    torch::NoGradGuard no_grad;
-    const ModelInput input = RandomInput(config, 1, device);
-    for (int i = 0; i < options.warmup_iterations; ++i) model->Forward(input);
-    std::vector<double> ms;
-    for (int i = 0; i < options.iterations; ++i) {
-      watch.Start();
-      model->Forward(input);
-      ms.push_back(watch.ElapsedMs());
-    }
-    timing.p50_ms = Percentile(ms, 0.5);
-    timing.p99_ms = Percentile(ms, 0.99);
-    for (double v : ms) timing.mean_ms += v / ms.size();
-  }
+  Subject s;
+  s.variant = variant;
+  s.model = MsactModel(config);
+  s.model->to(device);
+  s.input = RandomInput(config, 1, device);
   if (options.train_iterations > 0) {
-    model->train();
-    auto optimizer = MakeOptimizer(model, LearningRates{}, 1e-4);
-    const ModelInput input = RandomInput(config, options.train_batch_size, device);
-    const TrainingTargets targets = RandomTargets(config, options.train_batch_size, device);
-    TrainStep(model, *optimizer, input, targets);  // warm-up
-    std::vector<double> ms;
-    for (int i = 0; i < options.train_iterations; ++i) {
-      watch.Start();
-      TrainStep(model, *optimizer, input, targets);
-      ms.push_back(watch.ElapsedMs());
-    }
-    timing.train_step_ms = Percentile(ms, 0.5);
+    s.train_input = RandomInput(config, options.train_batch_size, device);
+    s.train_targets = RandomTargets(config, options.train_batch_size, device);
+    s.optimizer = MakeOptimizer(s.model, LearningRates{}, 1e-4);
   }
-  return timing;
+  return s;
+}
+
+double TimeForward(Subject& s, Stopwatch& watch) {
+  s.model->eval();
+  torch::NoGradGuard no_grad;
+  watch.Start();
+  s.model->Forward(s.input);
+  return watch.ElapsedMs();
+}
+
+double TimeTrainStep(Subject& s, Stopwatch& watch) {
+  s.model->train();
+  watch.Start();
+  TrainStep(s.model, *s.optimizer, s.train_input, s.train_targets);
+  return watch.ElapsedMs();
+}
+
+double Mean(const std::vector<double>& values) {
+  double sum = 0;
+  for (double v : values) sum += v;
+  return values.empty() ? 0 : sum / static_cast<double>(values.size());
+}
+
+// Median over passes i of b[i] / a[i]: the ratio of passes run back to back.
+double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> ratios;
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) ratios.push_back(b[i] / a[i]);
+  return ratios.empty() ? 0 : Percentile(ratios, 0.5);
 }
 
 int RunTracking(const BenchOptions& options, std::ostream& out) {
@@ -200,23 +215,37 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       << options.image_width_px << ", " << options.iterations << " forward passes after "
       << options.warmup_iterations << " warm-up, training step at batch "
       << options.train_batch_size << "\n";
-  std::vector<Variant> variants{Variant::kAct};
-  if (options.variant != Variant::kAct) variants.push_back(options.variant);
-  std::vector<Timing> timings;
-  out << std::fixed << std::setprecision(1);
-  for (Variant v : variants) {
-    timings.push_back(TimeVariant(v, options, device));
-    const Timing& t = timings.back();
-    out << std::left << std::setw(6) << ToString(v) << std::right << " forward p50 " << t.p50_ms
-        << " ms, p99 " << t.p99_ms << " ms, mean " << t.mean_ms << " ms; train step "
-        << t.train_step_ms << " ms\n";
+  std::vector<Subject> subjects;
+  subjects.push_back(MakeSubject(Variant::kAct, options, device));
+  if (options.variant != Variant::kAct) {
+    subjects.push_back(MakeSubject(options.variant, options, device));
   }
-  if (timings.size() == 2) {
-    out << std::setprecision(3) << ToString(options.variant) << "/act ratio: forward p50 "
-        << timings[1].p50_ms / timings[0].p50_ms << ", train step "
-        << (timings[0].train_step_ms > 0 ? timings[1].train_step_ms / timings[0].train_step_ms
-                                         : 0.0)
-        << "\n";
+  Stopwatch watch(device);
+  for (int i = 0; i < options.warmup_iterations; ++i) {
+    for (Subject& s : subjects) TimeForward(s, watch);
+  }
+  for (int i = 0; i < options.iterations; ++i) {
+    for (Subject& s : subjects) s.forward_ms.push_back(TimeForward(s, watch));
+  }
+  if (options.train_iterations > 0) {
+    for (Subject& s : subjects) TimeTrainStep(s, watch);  // warm-up
+    for (int i = 0; i < options.train_iterations; ++i) {
+      for (Subject& s : subjects) s.train_step_ms.push_back(TimeTrainStep(s, watch));
+    }
+  }
+  out << std::fixed << std::setprecision(1);
+  for (const Subject& s : subjects) {
+    out << std::left << std::setw(6) << ToString(s.variant) << std::right << " forward p50 "
+        << Percentile(s.forward_ms, 0.5) << " ms, p99 " << Percentile(s.forward_ms, 0.99)
+        << " ms, mean " << Mean(s.forward_ms) << " ms; train step "
+        << (s.train_step_ms.empty() ? 0.0 : Percentile(s.train_step_ms, 0.5)) << " ms\n";
+  }
+  if (subjects.size() == 2) {
+    const Subject &act = subjects[0], &variant = subjects[1];
+    out << std::setprecision(3) << ToString(options.variant)
+        << "/act ratio (median over back-to-back passes): forward "
+        << PairedRatio(act.forward_ms, variant.forward_ms) << ", train step "
+        << PairedRatio(act.train_step_ms, variant.train_step_ms) << "\n";
   }
   return 0;
 }

@@ -26,11 +26,12 @@ struct BenchOptions {
 
 /// Runs the benchmark, printing to `out`: the BLAS libraries loaded, then for ACT and (unless
 /// the variant is ACT) the chosen variant, inference p50/p99/mean [ms] and the training step
-/// time [ms] at the batch size, then the variant/ACT ratios measured in this same run. With
-/// `tracking`, instead trains a small model on the synthetic scene with L_att, with L_att on
-/// detached targets and without L_att, and
-/// prints the tracking figure (see MeasureTracking). Returns a process exit code; configuration
-/// errors throw PolicyConfigError. Sets torch's global thread count. Call from one thread.
+/// time [ms] at the batch size, then the variant/ACT ratios. The two models are timed in
+/// alternation, pass by pass, and the ratio is the median over back-to-back pairs, so that it
+/// holds on a loaded machine. With `tracking`, instead trains a small model on the synthetic
+/// scene with L_att, with L_att on detached targets and without L_att, and prints the tracking
+/// figure of each (see MeasureTracking). Returns a process exit code; configuration errors throw
+/// PolicyConfigError. Sets torch's global thread count. Call from one thread.
 int RunBench(const BenchOptions& options, std::ostream& out);
 
 /// The BLAS/LAPACK shared objects mapped into this process (from /proc/self/maps), e.g.

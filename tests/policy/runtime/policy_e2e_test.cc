@@ -26,57 +26,62 @@ int RunToEnd(std::vector<std::string> args) { return WaitProcess(SpawnProcess(st
 
 class PolicyEndToEndTest : public ::testing::Test {
  protected:
-  // Recording and training are the slow part: one checkpoint serves every case this process
-  // runs (ctest runs each case in a process of its own).
   static void SetUpTestSuite() {
     temp_ = std::make_unique<testing::ScopedTempDir>("msact_policy_e2e");
-    const fs::path& dir = temp_->path();
-    ASSERT_EQ(
-        RunToEnd({MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes", "2",
-                  "--episode-ticks", "80", "--out", (dir / "demos").string(), "--cameras", "top",
-                  "--image", "48x64", "--log-level", "warn"}),
-        0);
-    std::ofstream(dir / "model.json") << R"({"backbone_base_channels": 8, "hidden_dim": 32,
-        "num_heads": 2, "feedforward_dim": 64, "num_encoder_layers": 1, "num_decoder_layers": 1,
-        "chunk_size": 10, "num_points": 3, "attention_image_height_px": 48,
-        "attention_image_width_px": 64, "attention_stage_channels": [8, 8, 8]})";
-    ASSERT_EQ(RunToEnd({MSACT_POLICY_BINARY,
-                        "train",
-                        "--episodes",
-                        (dir / "demos").string(),
-                        "--output",
-                        (dir / "run").string(),
-                        "--variant",
-                        "msact",
-                        "--cameras",
-                        "top",
-                        "--image",
-                        "48x64",
-                        "--model-config",
-                        (dir / "model.json").string(),
-                        "--steps",
-                        "20",
-                        "--batch",
-                        "4",
-                        "--threads",
-                        "1",
-                        "--validation-fraction",
-                        "0",
-                        "--log-level",
-                        "warn"}),
-              0);
   }
   static void TearDownTestSuite() { temp_.reset(); }
 
-  void SetUp() override {
-    ASSERT_TRUE(fs::exists(checkpoint() / "config.json")) << "training in SetUpTestSuite failed";
+  // A tiny checkpoint of `variant` trained on scripted episodes, made on first use. Recording
+  // and training are the slow part: one dataset and one checkpoint per variant serve every case
+  // this process runs (ctest runs each case in a process of its own).
+  static fs::path Checkpoint(const std::string& variant) {
+    const fs::path& dir = temp_->path();
+    if (!fs::exists(dir / "demos")) {
+      EXPECT_EQ(
+          RunToEnd({MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes",
+                    "2", "--episode-ticks", "80", "--out", (dir / "demos").string(), "--cameras",
+                    "top", "--image", "48x64", "--log-level", "warn"}),
+          0);
+      std::ofstream(dir / "model.json") << R"({"backbone_base_channels": 8, "hidden_dim": 32,
+          "num_heads": 2, "feedforward_dim": 64, "num_encoder_layers": 1, "num_decoder_layers": 1,
+          "chunk_size": 10, "num_points": 3, "attention_image_height_px": 48,
+          "attention_image_width_px": 64, "attention_stage_channels": [8, 8, 8]})";
+    }
+    const fs::path run = dir / ("run_" + variant);
+    if (!fs::exists(run / "final" / "config.json")) {
+      EXPECT_EQ(RunToEnd({MSACT_POLICY_BINARY,
+                          "train",
+                          "--episodes",
+                          (dir / "demos").string(),
+                          "--output",
+                          run.string(),
+                          "--variant",
+                          variant,
+                          "--cameras",
+                          "top",
+                          "--image",
+                          "48x64",
+                          "--model-config",
+                          (dir / "model.json").string(),
+                          "--steps",
+                          "20",
+                          "--batch",
+                          "4",
+                          "--threads",
+                          "1",
+                          "--validation-fraction",
+                          "0",
+                          "--log-level",
+                          "warn"}),
+                0);
+    }
+    return run / "final";
   }
-
-  static fs::path checkpoint() { return temp_->path() / "run" / "final"; }
 
   // Serves the checkpoint against `msact-sim eval --mode mode` for one episode of `ticks`;
   // returns the eval report and collects POLICY_ATTENTION into attention_.
-  nlohmann::json Evaluate(const std::string& mode, int ticks) {
+  nlohmann::json Evaluate(const fs::path& checkpoint, const std::string& mode, int ticks) {
+    EXPECT_TRUE(fs::exists(checkpoint / "config.json")) << "training failed";
     // The cases run one after the other, so they may share this process's port.
     const std::string url = testing::UniqueUdpmUrl(35000);
     LcmNode node(url, "policy-e2e-test");
@@ -84,10 +89,12 @@ class PolicyEndToEndTest : public ::testing::Test {
         "POLICY_ATTENTION",
         [&](const attention_points_t& m, const ReceiveInfo&) { attention_.push_back(m); }, 1000);
     const pid_t policy =
-        SpawnProcess({MSACT_POLICY_BINARY, "serve", "--checkpoint", checkpoint().string(),
+        SpawnProcess({MSACT_POLICY_BINARY, "serve", "--checkpoint", checkpoint.string(),
                       "--lcm-url", url, "--threads", "1", "--log-level", "warn"});
     EXPECT_GT(policy, 0);
-    const fs::path report_path = temp_->path() / ("eval_" + mode + ".json");
+    const fs::path report_path =
+        temp_->path() /
+        ("eval_" + checkpoint.parent_path().filename().string() + "_" + mode + ".json");
     const pid_t eval = SpawnProcess({MSACT_SIM_BINARY,
                                      "eval",
                                      "--mode",
@@ -147,7 +154,7 @@ class PolicyEndToEndTest : public ::testing::Test {
 std::unique_ptr<testing::ScopedTempDir> PolicyEndToEndTest::temp_;
 
 TEST_F(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimInLockstep) {
-  const nlohmann::json report = Evaluate("lockstep", 40);
+  const nlohmann::json report = Evaluate(Checkpoint("msact"), "lockstep", 40);
   ASSERT_TRUE(report.contains("per_episode"));
   EXPECT_EQ(report["per_episode"][0]["ticks"], 40);
   EXPECT_EQ(report["per_episode"][0]["answered_ticks"], 40) << "a tick went unanswered";
@@ -158,12 +165,27 @@ TEST_F(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimInLockstep) {
 // long an inference takes; a tick goes unanswered only when the command misses the 20 ms tick.
 TEST_F(PolicyEndToEndTest, TrainedCheckpointDrivesTheSimInRealtime) {
   const int ticks = 100;
-  const nlohmann::json report = Evaluate("realtime", ticks);
+  const nlohmann::json report = Evaluate(Checkpoint("msact"), "realtime", ticks);
   ASSERT_TRUE(report.contains("per_episode"));
   EXPECT_EQ(report["per_episode"][0]["ticks"], ticks);
   EXPECT_GE(report["per_episode"][0]["answered_ticks"].get<int>(), ticks * 9 / 10);
   ExpectAttentionInsideTheImage(1);
 }
+
+// Every variant `msact-policy train` builds trains on the sim's scripted episodes, and its
+// checkpoint serves the sim over LCM.
+class PolicyVariantEndToEndTest : public PolicyEndToEndTest,
+                                  public ::testing::WithParamInterface<const char*> {};
+
+TEST_P(PolicyVariantEndToEndTest, TrainedCheckpointServesTheSim) {
+  const nlohmann::json report = Evaluate(Checkpoint(GetParam()), "lockstep", 20);
+  ASSERT_TRUE(report.contains("per_episode"));
+  EXPECT_EQ(report["per_episode"][0]["answered_ticks"], 20) << "a tick went unanswered";
+  if (std::string(GetParam()) != "act") ExpectAttentionInsideTheImage(20);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, PolicyVariantEndToEndTest, ::testing::Values("act", "sa"),
+                         [](const auto& info) { return std::string(info.param); });
 
 }  // namespace
 }  // namespace msact
