@@ -1,8 +1,8 @@
 // msact-policy: the policy service's executable. Subcommands:
 //   bench  times the model (LibTorch only)               -> services/policy/model/benchmark.h
 //   train  trains on ACT-format episodes (needs services) -> services/policy/train/train_command.h
-// A `serve` subcommand plugs in beside them: add its options struct, one Add*Command function
-// and one branch in DoMain.
+//   serve, viz, bench-e2e: the LCM service (needs services) ->
+//   services/policy/runtime/serve_command.h
 #include <exception>
 #include <iostream>
 #include <string>
@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "services/policy/model/benchmark.h"
+#include "services/policy/model/host_memory.h"
 #include "services/policy/model/model_config.h"
 #ifdef MSACT_POLICY_HAS_TRAIN
 #include "services/policy/train/train_command.h"
@@ -109,4 +110,7 @@ int DoMain(int argc, char** argv) {
 }  // namespace
 }  // namespace msact::policy
 
-int main(int argc, char** argv) { return msact::policy::DoMain(argc, argv); }
+int main(int argc, char** argv) {
+  msact::policy::KeepLargeHostBuffersForReuse();
+  return msact::policy::DoMain(argc, argv);
+}

@@ -1,0 +1,16 @@
+#pragma once
+
+namespace msact::policy {
+
+/// Makes glibc's malloc keep freed large blocks in the process for reuse instead of returning
+/// them to the kernel. LibTorch's CPU allocator goes through malloc, and glibc serves every
+/// block above 32 MiB with a fresh mmap that is page-faulted in on first touch and unmapped on
+/// free. A training step allocates hundreds of such blocks (the attention module alone runs on
+/// B x K future frames) and 4-camera inference several, so with mmap each step paid again
+/// for the same memory: the MSA's forward + backward on 80 frames took 5.6-7.9 s with mmap and
+/// 2.9-3.2 s without, on this project's 2-core VM. The process's resident memory then stays at
+/// its peak, which is what a training or serving process needs anyway.
+/// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op.
+void KeepLargeHostBuffersForReuse();
+
+}  // namespace msact::policy
