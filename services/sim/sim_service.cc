@@ -46,8 +46,8 @@ SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot,
 void SimService::BuildSim(TaskId task) {
   // The renderer holds GL resources of the old model: release it first.
   renderer_.reset();
-  sim_ = std::make_unique<AlohaSim>(SceneSource{config_.scene_file, ArmDrive::kJointPosition},
-                                    task, robot_);
+  sim_ = std::make_unique<AlohaSim>(SceneSource{config_.scene_file, ArmDrive::kJointPosition}, task,
+                                    robot_);
   camera_ids_.clear();
   camera_channels_.clear();
   for (const auto& name : config_.cameras) {
@@ -67,8 +67,10 @@ void SimService::Reset(TaskId task, uint64_t seed) {
   applied_command_ = sim_->State().position;
   pending_command_.reset();
   episode_held_ticks_ = 0;
+  last_tick_held_ = false;
   next_tick_ns_ = clock_->MonotonicNs();
-  episode_start_utime_ = std::max(clock_->NowUtime(), last_capture_utime_ + aloha::kControlPeriodUs);
+  episode_start_utime_ =
+      std::max(clock_->NowUtime(), last_capture_utime_ + aloha::kControlPeriodUs);
 }
 
 void SimService::OnCommand(const arm_command_t& msg, const ReceiveInfo&) {
@@ -121,16 +123,15 @@ void SimService::PublishObservation() {
   // (however long the rendering takes on a loaded host). In realtime mode that is the wall
   // clock; in lockstep and fast mode it is sim time (20 ms per tick from the episode's start),
   // so that consumers see ticks 20 ms apart whatever pace the sim actually runs at.
-  const int64_t capture_utime =
-      mode_ == StepMode::kRealtime
-          ? std::max(clock_->NowUtime(), last_capture_utime_ + 1)
-          : episode_start_utime_ + sim_->tick() * aloha::kControlPeriodUs;
+  const int64_t capture_utime = mode_ == StepMode::kRealtime
+                                    ? std::max(clock_->NowUtime(), last_capture_utime_ + 1)
+                                    : episode_start_utime_ + sim_->tick() * aloha::kControlPeriodUs;
   last_capture_utime_ = capture_utime;
   // Cameras first: a subscriber that assembles an observation when ALOHA_STATE arrives then
   // already has this tick's frames.
   for (size_t c = 0; c < camera_ids_.size(); ++c) {
-    renderer_->Render(sim_->data(), camera_ids_[c], config_.image_width_px,
-                      config_.image_height_px, &frame_);
+    renderer_->Render(sim_->data(), camera_ids_[c], config_.image_width_px, config_.image_height_px,
+                      &frame_);
     image_msg_.utime = capture_utime;
     image_msg_.camera_name = config_.cameras[c];
     image_msg_.frame_index = sim_->tick();
@@ -155,7 +156,7 @@ void SimService::PublishObservation() {
   state_msg_.position.assign(state.position.begin(), state.position.end());
   state_msg_.velocity.assign(state.velocity.begin(), state.velocity.end());
   state_msg_.effort.assign(state.effort.begin(), state.effort.end());
-  const bool holding = episode_held_ticks_ > 0 && !pending_command_;
+  const bool holding = last_tick_held_;
   state_msg_.status = holding ? arm_state_t::STATUS_HOLDING : arm_state_t::STATUS_OK;
   state_msg_.status_detail = holding ? "no valid command: holding the last one" : "";
   node_->Publish("ALOHA_STATE", &state_msg_);
@@ -208,6 +209,7 @@ TickReport SimService::RunTick() {
       node_->HandleFor(0);
       break;
   }
+  last_tick_held_ = !pending_command_;
   if (pending_command_) {
     std::copy(pending_command_->position.begin(), pending_command_->position.end(),
               applied_command_.begin());

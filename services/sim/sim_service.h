@@ -29,23 +29,23 @@ const char* StepModeName(StepMode mode);
 /// Everything msact-sim's LCM loop needs; filled from flags by main.
 struct SimServiceConfig {
   TaskId task = TaskId::kTransferCube;
-  std::string scene_file;                        ///< empty: the project's own scene
-  std::vector<std::string> cameras = {"top"};    ///< rig names: top, front, left_wrist, right_wrist
+  std::string scene_file;                      ///< empty: the project's own scene
+  std::vector<std::string> cameras = {"top"};  ///< rig names: top, front, left_wrist, right_wrist
   int image_width_px = 640;
   int image_height_px = 480;
-  bool jpeg = false;                             ///< publish JPEG instead of raw RGB8
+  bool jpeg = false;  ///< publish JPEG instead of raw RGB8
   int jpeg_quality = 90;
   StepMode mode = StepMode::kRealtime;
-  int64_t lockstep_timeout_us = 2'000'000;       ///< wait this long for an answer, then hold
-  int64_t stale_command_us = 200'000;            ///< realtime: reject commands answering older observations
+  int64_t lockstep_timeout_us = 2'000'000;  ///< wait this long for an answer, then hold
+  int64_t stale_command_us = 200'000;  ///< realtime: reject commands answering older observations
   uint64_t seed = 0;
-  std::string command_source;                    ///< accept ALOHA_COMMAND only from it; empty: any
+  std::string command_source;  ///< accept ALOHA_COMMAND only from it; empty: any
 };
 
 /// What one tick did.
 struct TickReport {
-  bool answered = false;         ///< a valid command for this tick arrived in time
-  int64_t response_us = -1;      ///< observation publish -> answering command arrival
+  bool answered = false;     ///< a valid command for this tick arrived in time
+  int64_t response_us = -1;  ///< observation publish -> answering command arrival
 };
 
 /// The simulator as an LCM service: a drop-in for camera + arm bridge. Each tick it publishes
@@ -67,8 +67,7 @@ struct TickReport {
 class SimService {
  public:
   /// @throws SceneError, RenderError, std::invalid_argument for an unknown camera.
-  SimService(const SimServiceConfig& config, const RobotConfig& robot, LcmNode* node,
-             Clock* clock);
+  SimService(const SimServiceConfig& config, const RobotConfig& robot, LcmNode* node, Clock* clock);
 
   /// Starts a new episode (the scene is rebuilt when the task changes).
   void Reset(TaskId task, uint64_t seed);
@@ -125,6 +124,7 @@ class SimService {
   int64_t last_capture_utime_ = 0;   // [us] keeps published utimes increasing across resets
   int64_t held_ticks_ = 0;
   int64_t episode_held_ticks_ = 0;
+  bool last_tick_held_ = false;  ///< the previous tick applied no new command (ALOHA_STATE says so)
   int64_t rejected_commands_ = 0;
   int64_t stale_commands_ = 0;
   int64_t ticks_ = 0;

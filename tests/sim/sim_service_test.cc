@@ -19,9 +19,8 @@ class SimServiceTest : public ::testing::Test {
   void SetUp() override {
     url_ = testing::UniqueUdpmUrl(50000, 10000);
     node_ = std::make_unique<LcmNode>(url_, "sim-service-test");
-    node_->Subscribe<arm_state_t>("ALOHA_STATE", [this](const arm_state_t& m, const ReceiveInfo&) {
-      state_ = m;
-    });
+    node_->Subscribe<arm_state_t>("ALOHA_STATE",
+                                  [this](const arm_state_t& m, const ReceiveInfo&) { state_ = m; });
     node_->Subscribe<sim_task_status_t>(
         "SIM_TASK_STATUS",
         [this](const sim_task_status_t& m, const ReceiveInfo&) { statuses_.push_back(m); }, 100);
@@ -29,14 +28,14 @@ class SimServiceTest : public ::testing::Test {
       ++frames_;
       last_frame_size_ = m.size;
     });
-    node_->Subscribe<service_heartbeat_t>(
-        "SERVICE_HEARTBEAT", [this](const service_heartbeat_t& m, const ReceiveInfo&) {
-          if (m.service == "msact-sim") heartbeat_ = m;
-        });
-    sim_pid_ = testing::SpawnProcess({MSACT_SIM_BINARY, "run",          "--lcm-url", url_,
-                                     "--mode",         "lockstep",     "--cameras", "top",
-                                     "--image",        "48x64",        "--lockstep-timeout-ms",
-                                     std::to_string(kLockstepTimeoutMs), "--log-level", "warn"});
+    node_->Subscribe<service_heartbeat_t>("SERVICE_HEARTBEAT",
+                                          [this](const service_heartbeat_t& m, const ReceiveInfo&) {
+                                            if (m.service == "msact-sim") heartbeat_ = m;
+                                          });
+    sim_pid_ =
+        testing::SpawnProcess({MSACT_SIM_BINARY, "run", "--lcm-url", url_, "--mode", "lockstep",
+                               "--cameras", "top", "--image", "48x64", "--lockstep-timeout-ms",
+                               std::to_string(kLockstepTimeoutMs), "--log-level", "warn"});
     ASSERT_GT(sim_pid_, 0);
   }
 
@@ -102,7 +101,8 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
   auto answered = NextStatus(5.0, &waited_s);
   ASSERT_TRUE(answered.has_value());
   EXPECT_EQ(answered->tick, tick + 1);
-  EXPECT_LT(waited_s, 0.75 * kLockstepTimeoutMs / 1000.0) << "an answered tick waited for the timeout";
+  EXPECT_LT(waited_s, 0.75 * kLockstepTimeoutMs / 1000.0)
+      << "an answered tick waited for the timeout";
   EXPECT_EQ(answered->step_mode, 1);
   const int64_t held_before = answered->held_ticks;
 
@@ -134,6 +134,13 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
   ASSERT_TRUE(after_garbage.has_value());
   EXPECT_EQ(after_garbage->held_ticks, held_before + 2);
   EXPECT_GT(waited_s, 0.75 * kLockstepTimeoutMs / 1000.0);
+
+  // Answered again: the arms move, and ALOHA_STATE no longer says they hold.
+  Answer();
+  auto resumed = NextStatus(5.0);
+  ASSERT_TRUE(resumed.has_value());
+  EXPECT_EQ(resumed->held_ticks, held_before + 2);
+  EXPECT_EQ(+state_.status, +arm_state_t::STATUS_OK);
 
   // The heartbeat reports them (invalid: NaN and garbage; rejected: wrong length).
   const int64_t deadline = node_->clock().MonotonicNs() + 5'000'000'000LL;
