@@ -19,6 +19,7 @@
 
 #include "services/stack/run_dir.h"
 #include "tests/common/test_support.h"
+#include "tests/common/tiny_checkpoint.h"
 
 namespace msact::stack::testing {
 
@@ -92,5 +93,20 @@ class StackCleanup {
  private:
   std::string msact_stack_, stack_, run_dir_, scratch_;
 };
+
+/// Trains the tiny MSACT checkpoint in `dir` and points the shipped sim-eval stack's variables
+/// at it (MSACT_CHECKPOINT, MSACT_IMAGE 48x64, one policy thread), so the stack file is used
+/// unchanged. Returns the checkpoint.
+inline std::filesystem::path FitSimEvalToTinyCheckpoint(const std::filesystem::path& dir,
+                                                        const std::string& sim_binary,
+                                                        const std::string& policy_binary) {
+  const std::filesystem::path checkpoint =
+      msact::testing::TinyCheckpoint(dir, "msact", sim_binary, policy_binary);
+  EXPECT_TRUE(std::filesystem::exists(checkpoint / "config.json"));
+  setenv("MSACT_CHECKPOINT", checkpoint.c_str(), 1);
+  setenv("MSACT_IMAGE", "48x64", 1);
+  setenv("MSACT_POLICY_THREADS", "1", 1);
+  return checkpoint;
+}
 
 }  // namespace msact::stack::testing

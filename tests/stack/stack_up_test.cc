@@ -9,7 +9,6 @@
 #include <fstream>
 
 #include "services/stack/run_dir.h"
-#include "tests/common/tiny_checkpoint.h"
 #include "tests/stack/stack_test_support.h"
 
 namespace msact::stack {
@@ -51,13 +50,9 @@ class StackUpTest : public ::testing::Test {
 };
 
 TEST_F(StackUpTest, SimEvalReportsEveryHeartbeatSurvivesAKilledServiceAndLeavesNothingBehind) {
-  const fs::path checkpoint =
-      msact::testing::TinyCheckpoint(temp_.path(), "msact", MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
-  ASSERT_TRUE(fs::exists(checkpoint / "config.json"));
   // The shipped stack file, unchanged: its variables fit it to the tiny checkpoint.
-  setenv("MSACT_CHECKPOINT", checkpoint.c_str(), 1);
-  setenv("MSACT_IMAGE", "48x64", 1);
-  setenv("MSACT_POLICY_THREADS", "1", 1);
+  FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
+  if (HasFailure()) return;
   const std::string url = UniqueUdpmUrl(kUdpmBasePort);
   const std::string run_dir = run_dir_.root().string();
   const testing::StackCleanup cleanup(MSACT_STACK_BINARY, "sim-eval", run_dir, temp_ / "down.txt");

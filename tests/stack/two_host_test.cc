@@ -24,7 +24,6 @@
 #include "msact/arm_state_t.hpp"
 #include "msact/sim_task_status_t.hpp"
 #include "services/common/lcm_node.h"
-#include "tests/common/tiny_checkpoint.h"
 #include "tests/stack/stack_test_support.h"
 
 namespace msact::stack {
@@ -284,12 +283,9 @@ class ControlPcObserver {
 };
 
 TEST_F(TwoHostTest, EvalEpisodeAcrossHostsThenTheSimHoldsWhileTheLinkIsDownAndRecovers) {
-  const fs::path checkpoint =
-      msact::testing::TinyCheckpoint(temp_.path(), "msact", MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
-  ASSERT_TRUE(fs::exists(checkpoint / "config.json"));
-  setenv("MSACT_CHECKPOINT", checkpoint.c_str(), 1);
-  setenv("MSACT_IMAGE", "48x64", 1);
-  setenv("MSACT_POLICY_THREADS", "1", 1);
+  // The shipped stack file, unchanged: its variables fit it to the tiny checkpoint.
+  FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
+  if (HasFailure()) return;
   const std::string gpu_run = temp_ / "gpu-host", pc_run = temp_ / "control-pc";
 
   // The GPU host: the shipped sim-eval stack, its gpu-host role (the policy).

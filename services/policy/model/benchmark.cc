@@ -237,15 +237,20 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
   for (const Subject& s : subjects) {
     out << std::left << std::setw(6) << ToString(s.variant) << std::right << " forward p50 "
         << Percentile(s.forward_ms, 0.5) << " ms, p99 " << Percentile(s.forward_ms, 0.99)
-        << " ms, mean " << Mean(s.forward_ms) << " ms; train step "
-        << (s.train_step_ms.empty() ? 0.0 : Percentile(s.train_step_ms, 0.5)) << " ms\n";
+        << " ms, mean " << Mean(s.forward_ms) << " ms";
+    if (!s.train_step_ms.empty())
+      out << "; train step " << Percentile(s.train_step_ms, 0.5) << " ms";
+    out << "\n";
   }
   if (subjects.size() == 2) {
     const Subject &act = subjects[0], &variant = subjects[1];
     out << std::setprecision(3) << ToString(options.variant)
         << "/act ratio (median over back-to-back passes): forward "
-        << PairedRatio(act.forward_ms, variant.forward_ms) << ", train step "
-        << PairedRatio(act.train_step_ms, variant.train_step_ms) << "\n";
+        << PairedRatio(act.forward_ms, variant.forward_ms);
+    if (!act.train_step_ms.empty()) {
+      out << ", train step " << PairedRatio(act.train_step_ms, variant.train_step_ms);
+    }
+    out << "\n";
   }
   return 0;
 }

@@ -8,8 +8,11 @@ namespace msact::policy {
 /// free. A training step allocates hundreds of such blocks (the attention module alone runs on
 /// B x K future frames) and 4-camera inference several, so with mmap each step paid again
 /// for the same memory: the MSA's forward + backward on 80 frames took 5.6-7.9 s with mmap and
-/// 2.9-3.2 s without, on this project's 2-core VM. The process's resident memory then stays at
-/// its peak, which is what a training or serving process needs anyway.
+/// 2.9-3.2 s without, on this project's 2-core VM. Threads other than the main one allocate
+/// from arenas of their own, small mmap-ed heaps that give memory back as eagerly, so all
+/// threads share the main heap here: the policy service's inference thread ran a 4-camera ACT
+/// in 2.5 s with its own arena and 1.3 s without, as fast as the main thread. The process's
+/// resident memory then stays at its peak, which is what a training or serving process needs.
 /// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op.
 void KeepLargeHostBuffersForReuse();
 

@@ -106,9 +106,12 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
                 frame_bytes);
   }
   torch::InferenceMode inference_mode;
-  // One copy of every camera to the device, then a view per camera: (1, 3, H, W) uint8.
+  // One copy of every camera to the device, then one to planar (C, 3, H, W) there: the model's
+  // convolutions are several times slower on the interleaved layout a mere permute leaves
+  // (4 cameras at 480x640 on CPU: ACT 2.2 s instead of 1.3 s per inference).
   const torch::Tensor images = impl.host_images.to(impl.device, /*non_blocking=*/true)
-                                   .permute({0, 3, 1, 2});
+                                   .permute({0, 3, 1, 2})
+                                   .contiguous();
   ModelInput input;
   for (int64_t c = 0; c < images.size(0); ++c) input.images.push_back(images[c].unsqueeze(0));
   std::vector<float> qpos(observation.qpos.begin(), observation.qpos.end());
