@@ -51,7 +51,7 @@ class StackUpTest : public ::testing::Test {
 
 TEST_F(StackUpTest, SimEvalReportsEveryHeartbeatSurvivesAKilledServiceAndLeavesNothingBehind) {
   // The shipped stack file, unchanged: its variables fit it to the tiny checkpoint.
-  FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
+  testing::FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
   if (HasFailure()) return;
   const std::string url = UniqueUdpmUrl(kUdpmBasePort);
   const std::string run_dir = run_dir_.root().string();

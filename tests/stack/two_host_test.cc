@@ -284,7 +284,7 @@ class ControlPcObserver {
 
 TEST_F(TwoHostTest, EvalEpisodeAcrossHostsThenTheSimHoldsWhileTheLinkIsDownAndRecovers) {
   // The shipped stack file, unchanged: its variables fit it to the tiny checkpoint.
-  FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
+  testing::FitSimEvalToTinyCheckpoint(temp_.path(), MSACT_SIM_BINARY, MSACT_POLICY_BINARY);
   if (HasFailure()) return;
   const std::string gpu_run = temp_ / "gpu-host", pc_run = temp_ / "control-pc";
 

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <thread>
 
 #include "msact/arm_command_t.hpp"
@@ -66,7 +67,8 @@ CLI::App* AddVizCommand(CLI::App& app, VizFlags* flags) {
   cmd->add_option("--camera", flags->camera)->capture_default_str();
   cmd->add_option("--out", flags->out_dir, "output directory")->capture_default_str();
   cmd->add_option("--frames", flags->frames, "stop after this many images")->capture_default_str();
-  cmd->add_option("--timeout-s", flags->timeout_s, "give up after this long")->capture_default_str();
+  cmd->add_option("--timeout-s", flags->timeout_s, "give up after this long")
+      ->capture_default_str();
   return cmd;
 }
 
@@ -75,7 +77,8 @@ int RunVizCommand(const VizFlags& flags) {
   InstallShutdownHandlers();
   LcmNode node(ResolveLcmUrl(flags.common.lcm_url), "msact-policy-viz");
   AttentionViewer viewer(flags.camera, flags.out_dir, flags.frames, &node);
-  const int64_t deadline = DefaultClock().MonotonicNs() + static_cast<int64_t>(flags.timeout_s * 1e9);
+  const int64_t deadline =
+      DefaultClock().MonotonicNs() + static_cast<int64_t>(flags.timeout_s * 1e9);
   node.Spin(50, [&] { return viewer.done() || DefaultClock().MonotonicNs() > deadline; });
   std::printf("wrote %d attention images to %s\n", viewer.written(), flags.out_dir.c_str());
   return viewer.written() > 0 ? 0 : 1;
@@ -101,82 +104,114 @@ struct EndToEndFigures {
   policy_status_t stages;  // means and p99 per stage over the timed iterations
 };
 
-// One variant: a freshly initialised checkpoint, the real engine and service on memq://, JPEG
-// frames of a rendered-like pattern, the service in wait mode.
-EndToEndFigures MeasureVariant(const EndToEndBenchFlags& flags, Variant variant, int height,
-                               int width) {
-  ModelConfig config;
-  config.variant = variant;
-  const std::vector<std::string> all = {"top", "front", "left_wrist", "right_wrist"};
-  config.camera_names.assign(all.begin(), all.begin() + std::clamp(flags.cameras, 1, 4));
-  config.attention_camera_names = DefaultAttentionCameras(config.camera_names);
-  config.image_height_px = height;
-  config.image_width_px = width;
-  MsactModel model(config);
-  NormStats stats;
-  stats.qpos_mean.assign(config.num_joints, 0.f);
-  stats.qpos_std.assign(config.num_joints, 1.f);
-  stats.action_mean = stats.qpos_mean;
-  stats.action_std = stats.qpos_std;
-  const std::string dir = (std::filesystem::temp_directory_path() /
-                           ("msact_bench_e2e_" + ToString(variant) + std::to_string(getpid())))
-                              .string();
-  SaveCheckpoint(dir, model, stats);
-  PolicyEngine engine({dir, flags.device, flags.threads});
-  LcmNode node("memq://", "msact-policy-bench");
-  PolicyServiceConfig service_config;
-  service_config.answer = AnswerMode::kWait;
-  service_config.status_period_us = int64_t{1} << 50;  // keep every sample for the summary
-  PolicyService service(service_config, &engine, &node, &DefaultClock());
-  std::vector<float> latencies;
-  int64_t published_ns = 0;
-  node.Subscribe<arm_command_t>("ALOHA_COMMAND", [&](const arm_command_t&, const ReceiveInfo&) {
-    latencies.push_back((DefaultClock().MonotonicNs() - published_ns) / 1e6f);
-  });
-  // Frames: gradients, JPEG-encoded once.
-  Image pattern(width, height, PixelFormat::kRgb8);
-  for (size_t i = 0; i < pattern.data.size(); ++i) pattern.data[i] = static_cast<uint8_t>(i * 7 % 251);
-  ImageCodec codec;
-  image_t frame;
-  frame.width = width;
-  frame.height = height;
-  frame.pixel_format = image_t::PIXEL_FORMAT_JPEG;
-  frame.data = codec.EncodeJpeg(ImageView::Of(pattern), 90);
-  frame.size = static_cast<int32_t>(frame.data.size());
-  arm_state_t state;
-  state.num_joints = config.num_joints;
-  state.joint_names.assign(aloha::JointNames().begin(), aloha::JointNames().end());
-  state.position.assign(config.num_joints, 0.1);
-  state.velocity.assign(config.num_joints, 0);
-  state.effort.assign(config.num_joints, 0);
-  state.status = arm_state_t::STATUS_OK;
-  for (int i = 0; i < flags.warmup + flags.iterations; ++i) {
-    if (i == flags.warmup) latencies.clear();
-    const int64_t utime = DefaultClock().NowUtime();
-    for (const auto& camera : config.camera_names) {
-      frame.utime = utime;
-      frame.camera_name = camera;
-      node.Publish(aloha::CameraChannel(camera), &frame);
+// One variant under test: a freshly initialised checkpoint, the real engine and service on
+// memq://, JPEG frames of a rendered-like pattern, the service in wait mode. The variants of a
+// run take turns, one observation each, so that a change in the machine's load hits them alike.
+class EndToEndSubject {
+ public:
+  EndToEndSubject(const EndToEndBenchFlags& flags, Variant variant, int height, int width)
+      : dir_((std::filesystem::temp_directory_path() /
+              ("msact_bench_e2e_" + ToString(variant) + std::to_string(getpid())))
+                 .string()),
+        config_(MakeConfig(flags, variant, height, width)),
+        engine_({SaveRandomCheckpoint(dir_, config_), flags.device, flags.threads}),
+        node_("memq://", "msact-policy-bench"),
+        service_(MakeServiceConfig(), &engine_, &node_, &DefaultClock()) {
+    node_.Subscribe<arm_command_t>(
+        "ALOHA_COMMAND", [this](const arm_command_t&, const ReceiveInfo&) {
+          latencies_ms_.push_back((DefaultClock().MonotonicNs() - published_ns_) / 1e6f);
+        });
+    Image pattern(width, height, PixelFormat::kRgb8);
+    for (size_t i = 0; i < pattern.data.size(); ++i) {
+      pattern.data[i] = static_cast<uint8_t>(i * 7 % 251);
     }
-    state.utime = utime;
-    node.Publish("ALOHA_STATE", &state);
-    published_ns = DefaultClock().MonotonicNs();  // the last input leaves now
-    const size_t before = latencies.size();
+    ImageCodec codec;
+    frame_.width = width;
+    frame_.height = height;
+    frame_.pixel_format = image_t::PIXEL_FORMAT_JPEG;
+    frame_.data = codec.EncodeJpeg(ImageView::Of(pattern), 90);
+    frame_.size = static_cast<int32_t>(frame_.data.size());
+    state_.num_joints = config_.num_joints;
+    state_.joint_names.assign(aloha::JointNames().begin(), aloha::JointNames().end());
+    state_.position.assign(config_.num_joints, 0.1);
+    state_.velocity.assign(config_.num_joints, 0);
+    state_.effort.assign(config_.num_joints, 0);
+    state_.status = arm_state_t::STATUS_OK;
+  }
+  ~EndToEndSubject() { std::filesystem::remove_all(dir_); }
+  EndToEndSubject(const EndToEndSubject&) = delete;
+  EndToEndSubject& operator=(const EndToEndSubject&) = delete;
+
+  /// Publishes one observation (every camera, then the state) and serves until its command.
+  void RunOnce() {
+    const int64_t utime = DefaultClock().NowUtime();
+    for (const auto& camera : config_.camera_names) {
+      frame_.utime = utime;
+      frame_.camera_name = camera;
+      node_.Publish(aloha::CameraChannel(camera), &frame_);
+    }
+    state_.utime = utime;
+    node_.Publish("ALOHA_STATE", &state_);
+    published_ns_ = DefaultClock().MonotonicNs();  // the last input leaves now
+    const size_t before = latencies_ms_.size();
     const int64_t give_up_ns = DefaultClock().MonotonicNs() + 120'000'000'000LL;
-    while (latencies.size() == before) {
-      service.Poll(1);
+    while (latencies_ms_.size() == before) {
+      service_.Poll(1);
       if (DefaultClock().MonotonicNs() > give_up_ns) {
         throw std::runtime_error("bench-e2e: the service answered no command within 120 s");
       }
     }
   }
-  std::filesystem::remove_all(dir);
-  EndToEndFigures figures;
-  figures.p50_ms = Percentile(latencies, 50);
-  figures.p99_ms = Percentile(latencies, 99);
-  figures.stages = service.MakeStatus();  // includes the warm-up iterations
-  return figures;
-}
+  void ForgetWarmUp() { latencies_ms_.clear(); }
+
+  const std::vector<float>& latencies_ms() const { return latencies_ms_; }
+  EndToEndFigures Figures() {
+    EndToEndFigures figures;
+    figures.p50_ms = Percentile(latencies_ms_, 50);
+    figures.p99_ms = Percentile(latencies_ms_, 99);
+    figures.stages = service_.MakeStatus();  // includes the warm-up iterations
+    return figures;
+  }
+
+ private:
+  static ModelConfig MakeConfig(const EndToEndBenchFlags& flags, Variant variant, int height,
+                                int width) {
+    ModelConfig config;
+    config.variant = variant;
+    const std::vector<std::string> all = {"top", "front", "left_wrist", "right_wrist"};
+    config.camera_names.assign(all.begin(), all.begin() + std::clamp(flags.cameras, 1, 4));
+    config.attention_camera_names = DefaultAttentionCameras(config.camera_names);
+    config.image_height_px = height;
+    config.image_width_px = width;
+    return config;
+  }
+  static std::string SaveRandomCheckpoint(const std::string& dir, const ModelConfig& config) {
+    MsactModel model(config);
+    NormStats stats;
+    stats.qpos_mean.assign(config.num_joints, 0.f);
+    stats.qpos_std.assign(config.num_joints, 1.f);
+    stats.action_mean = stats.qpos_mean;
+    stats.action_std = stats.qpos_std;
+    SaveCheckpoint(dir, model, stats);
+    return dir;
+  }
+  static PolicyServiceConfig MakeServiceConfig() {
+    PolicyServiceConfig config;
+    config.answer = AnswerMode::kWait;
+    config.status_period_us = int64_t{1} << 50;  // keep every sample for the summary
+    return config;
+  }
+
+  std::string dir_;
+  ModelConfig config_;
+  PolicyEngine engine_;
+  LcmNode node_;
+  PolicyService service_;
+  image_t frame_;
+  arm_state_t state_;
+  std::vector<float> latencies_ms_;
+  int64_t published_ns_ = 0;
+};
 
 }  // namespace
 
@@ -197,17 +232,31 @@ int RunEndToEndBenchCommand(const EndToEndBenchFlags& flags) {
     throw std::invalid_argument("--image must be HxW");
   }
   spdlog::set_level(spdlog::level::warn);
-  std::printf("msact-policy bench-e2e: %d camera(s), %dx%d JPEG, device %s, %d threads, %d "
-              "iterations\n",
-              flags.cameras, height, width, flags.device.c_str(), flags.threads, flags.iterations);
+  std::printf(
+      "msact-policy bench-e2e: %d camera(s), %dx%d JPEG, device %s, %d threads, %d "
+      "iterations\n",
+      flags.cameras, height, width, flags.device.c_str(), flags.threads, flags.iterations);
   const Variant variant = ParseVariant(flags.variant);
-  const EndToEndFigures act = MeasureVariant(flags, Variant::kAct, height, width);
-  PrintFigures("act", act);
-  if (variant == Variant::kAct) return 0;
-  const EndToEndFigures other = MeasureVariant(flags, variant, height, width);
-  PrintFigures(ToString(variant).c_str(), other);
-  std::printf("%s/act end-to-end p50 ratio: %.3f\n", ToString(variant).c_str(),
-              other.p50_ms / act.p50_ms);
+  std::vector<std::unique_ptr<EndToEndSubject>> subjects;
+  subjects.push_back(std::make_unique<EndToEndSubject>(flags, Variant::kAct, height, width));
+  if (variant != Variant::kAct) {
+    subjects.push_back(std::make_unique<EndToEndSubject>(flags, variant, height, width));
+  }
+  for (int i = 0; i < flags.warmup + flags.iterations; ++i) {
+    for (auto& subject : subjects) {
+      if (i == flags.warmup) subject->ForgetWarmUp();
+      subject->RunOnce();
+    }
+  }
+  PrintFigures("act", subjects[0]->Figures());
+  if (subjects.size() == 1) return 0;
+  PrintFigures(ToString(variant).c_str(), subjects[1]->Figures());
+  std::vector<float> ratios;
+  for (size_t i = 0; i < subjects[0]->latencies_ms().size(); ++i) {
+    ratios.push_back(subjects[1]->latencies_ms()[i] / subjects[0]->latencies_ms()[i]);
+  }
+  std::printf("%s/act end-to-end ratio (median over back-to-back observations): %.3f\n",
+              ToString(variant).c_str(), Percentile(ratios, 50));
   return 0;
 }
 
