@@ -76,10 +76,11 @@ struct ModelConfig {
   /// Whether the points the (weight-shared) MSA extracts from the ground-truth future frames are
   /// a stop-gradient target. The paper leaves this open. false (default): L_att also trains the
   /// MSA through the targets, pulling it towards points whose motion the decoder can predict
-  /// from the current frame. On the synthetic scene (`msact-policy bench --tracking`, seed 7)
-  /// both settings track the object (correlation 0.996 / 0.992), and L_rec fell further with the
-  /// gradient (0.636 -> 0.090) than with detached targets (-> 0.151). At a 10x higher attention
-  /// learning rate, detached targets lost the object by step ~175 where the gradient held on.
+  /// from the current frame. On the synthetic scene at the attention learning rate the learning
+  /// test uses, both settings track the object (`msact-policy bench --tracking`: correlation
+  /// 0.998 with the gradient, 0.993 detached). At a 10x higher attention learning rate the
+  /// gradient kept the points on the object in 5 of the 6 seeds tried, while with detached
+  /// targets (one seed tried) they lost it by step ~175 (correlation ~0.1); hence the default.
   bool detach_attention_targets = false;
 
   int num_attention_cameras() const {
