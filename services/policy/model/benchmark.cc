@@ -139,13 +139,6 @@ double Mean(const std::vector<double>& values) {
   return values.empty() ? 0 : sum / static_cast<double>(values.size());
 }
 
-// Median over passes i of b[i] / a[i]: the ratio of passes run back to back.
-double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
-  std::vector<double> ratios;
-  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) ratios.push_back(b[i] / a[i]);
-  return ratios.empty() ? 0 : Percentile(ratios, 0.5);
-}
-
 int RunTracking(const BenchOptions& options, std::ostream& out) {
   const Variant variant = options.variant == Variant::kAct ? Variant::kMsact : options.variant;
   const SyntheticSceneConfig scene;
@@ -174,6 +167,12 @@ int RunTracking(const BenchOptions& options, std::ostream& out) {
 }
 
 }  // namespace
+
+double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> ratios;
+  for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) ratios.push_back(b[i] / a[i]);
+  return ratios.empty() ? 0 : Percentile(ratios, 0.5);
+}
 
 std::string LoadedBlasLibraries() {
   std::ifstream maps("/proc/self/maps");

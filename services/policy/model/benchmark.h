@@ -2,6 +2,7 @@
 
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "services/policy/model/model_config.h"
 
@@ -33,6 +34,11 @@ struct BenchOptions {
 /// figure of each (see MeasureTracking). Returns a process exit code; configuration errors throw
 /// PolicyConfigError. Sets torch's global thread count. Call from one thread.
 int RunBench(const BenchOptions& options, std::ostream& out);
+
+/// Median over i of b[i] / a[i], for timings a[i] and b[i] taken back to back (pass i of two
+/// subjects timed in alternation): the ratio of b to a that a drifting machine load leaves
+/// intact. Pairs beyond the shorter vector are ignored; 0 when there are none.
+double PairedRatio(const std::vector<double>& a, const std::vector<double>& b);
 
 /// The BLAS/LAPACK shared objects mapped into this process (from /proc/self/maps), e.g.
 /// "/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3"; "unknown" when none is found.

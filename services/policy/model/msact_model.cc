@@ -161,7 +161,7 @@ torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
 
 // On CPU, torch::nn::Conv2d runs through oneDNN, which spends far longer re-laying-out the few
 // channels of the attention module's convolutions (3 to 128, at 120x160) than computing them:
-// one MSA pass took 18 ms that way and 4 ms through ATen's im2col + BLAS convolution, which is
+// one MSA pass took 18 ms that way and 3-4 ms through ATen's im2col + BLAS convolution, which is
 // what runs here on CPU (same weights, same arithmetic, differentiable). Elsewhere (CUDA) the
 // module's own forward, i.e. cuDNN.
 torch::Tensor ForwardSmallConv(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {

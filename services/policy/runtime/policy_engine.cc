@@ -33,7 +33,8 @@ void FrameToRgb(const image_t& frame, int width, int height, ImageCodec* codec, 
     return;
   }
   if (out->width != width || out->height != height) *out = Image(width, height, PixelFormat::kRgb8);
-  const cv::Mat in(source->height, source->width, CV_8UC3, const_cast<uint8_t*>(source->data.data()));
+  const cv::Mat in(source->height, source->width, CV_8UC3,
+                   const_cast<uint8_t*>(source->data.data()));
   cv::Mat resized(height, width, CV_8UC3, out->data.data());
   cv::resize(in, resized, resized.size(), 0, 0, cv::INTER_AREA);
 }
@@ -106,12 +107,12 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
                 frame_bytes);
   }
   torch::InferenceMode inference_mode;
-  // One copy of every camera to the device, then one to planar (C, 3, H, W) there: the model's
-  // convolutions are several times slower on the interleaved layout a mere permute leaves
-  // (4 cameras at 480x640 on CPU: ACT 2.2 s instead of 1.3 s per inference).
-  const torch::Tensor images = impl.host_images.to(impl.device, /*non_blocking=*/true)
-                                   .permute({0, 3, 1, 2})
-                                   .contiguous();
+  // One copy of every camera to the device, then one to planar (C, 3, H, W) there, the layout
+  // the model is trained and benchmarked on; a mere permute would carry the interleaved layout
+  // into every convolution (4-camera ACT at 480x640 on CPU: 1.24-1.28 s planar, 1.29-1.44 s
+  // interleaved, for a copy of under 1 ms).
+  const torch::Tensor images =
+      impl.host_images.to(impl.device, /*non_blocking=*/true).permute({0, 3, 1, 2}).contiguous();
   ModelInput input;
   for (int64_t c = 0; c < images.size(0); ++c) input.images.push_back(images[c].unsqueeze(0));
   std::vector<float> qpos(observation.qpos.begin(), observation.qpos.end());
@@ -126,8 +127,10 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
   result.model_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
-  const torch::Tensor actions =
-      DenormaliseActions(impl.checkpoint.stats, output.actions).to(torch::kCPU).to(torch::kDouble).contiguous();
+  const torch::Tensor actions = DenormaliseActions(impl.checkpoint.stats, output.actions)
+                                    .to(torch::kCPU)
+                                    .to(torch::kDouble)
+                                    .contiguous();
   result.num_steps = static_cast<int>(actions.size(1));
   result.num_joints = static_cast<int>(actions.size(2));
   result.actions.assign(actions.data_ptr<double>(), actions.data_ptr<double>() + actions.numel());

@@ -15,6 +15,7 @@
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
 #include "services/common/shutdown.h"
+#include "services/policy/model/benchmark.h"
 #include "services/policy/model/checkpoint.h"
 #include "services/policy/runtime/attention_viz.h"
 #include "services/policy/runtime/policy_engine.h"
@@ -251,12 +252,11 @@ int RunEndToEndBenchCommand(const EndToEndBenchFlags& flags) {
   PrintFigures("act", subjects[0]->Figures());
   if (subjects.size() == 1) return 0;
   PrintFigures(ToString(variant).c_str(), subjects[1]->Figures());
-  std::vector<float> ratios;
-  for (size_t i = 0; i < subjects[0]->latencies_ms().size(); ++i) {
-    ratios.push_back(subjects[1]->latencies_ms()[i] / subjects[0]->latencies_ms()[i]);
-  }
+  const auto& act = subjects[0]->latencies_ms();
+  const auto& other = subjects[1]->latencies_ms();
   std::printf("%s/act end-to-end ratio (median over back-to-back observations): %.3f\n",
-              ToString(variant).c_str(), Percentile(ratios, 50));
+              ToString(variant).c_str(),
+              PairedRatio({act.begin(), act.end()}, {other.begin(), other.end()}));
   return 0;
 }
 
