@@ -19,7 +19,8 @@ add_library(msact_policy_model
   model/checkpoint.cc
   model/synthetic_scene.cc
   model/benchmark.cc
-  model/host_memory.cc)
+  model/host_memory.cc
+  model/precision.cc)
 target_include_directories(msact_policy_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(msact_policy_model
   PUBLIC torch nlohmann_json::nlohmann_json

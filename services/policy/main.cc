@@ -3,8 +3,10 @@
 //   train  trains on ACT-format episodes (needs services) -> services/policy/train/train_command.h
 //   serve, viz, bench-e2e: the LCM service (needs services) ->
 //   services/policy/runtime/serve_command.h
+#include <chrono>
 #include <exception>
 #include <iostream>
+#include <memory>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +15,7 @@
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/model_config.h"
 #ifdef MSACT_POLICY_HAS_TRAIN
+#include "services/policy/train/episode_dataset.h"
 #include "services/policy/train/train_command.h"
 #endif
 #ifdef MSACT_POLICY_HAS_SERVE
@@ -38,6 +41,8 @@ struct BenchFlags {
   BenchOptions options;
   std::string variant = "msact";
   std::string image = "480x640";
+  std::string precision = "fp32";
+  std::string episodes;  // a dataset to time batch assembly on
 };
 
 CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
@@ -54,6 +59,15 @@ CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
   cmd->add_option("--iterations", o.iterations, "timed forward passes (p50/p99 over these)");
   cmd->add_option("--batch", o.train_batch_size, "batch size of the timed training step");
   cmd->add_option("--train-iterations", o.train_iterations, "timed training steps (0: none)");
+  cmd->add_option("--precision", flags->precision,
+                  "fp32 | bf16 | fp16 (fp16: CUDA only): autocast of matrix products and "
+                  "convolutions");
+  cmd->add_option("--model-config", o.model_config_json,
+                  "ModelConfig JSON whose sizes replace the paper's (e.g. a protocol's model)");
+#ifdef MSACT_POLICY_HAS_TRAIN
+  cmd->add_option("--episodes", flags->episodes,
+                  "also time the assembly of training batches from this episode directory");
+#endif
   cmd->add_flag("--tracking", o.tracking,
                 "instead, train a small model on a synthetic scene with and without L_att and "
                 "report how well its attention points follow the moving object");
@@ -87,6 +101,21 @@ int DoMain(int argc, char** argv) {
     if (bench_cmd->parsed()) {
       bench.options.variant = ParseVariant(bench.variant);
       ParseImageSize(bench.image, &bench.options.image_height_px, &bench.options.image_width_px);
+      bench.options.precision = ParsePrecision(bench.precision);
+#ifdef MSACT_POLICY_HAS_TRAIN
+      std::unique_ptr<EpisodeDataset> dataset;
+      if (!bench.episodes.empty()) {
+        dataset = std::make_unique<EpisodeDataset>(
+            bench.episodes, BenchModelConfig(bench.options.variant, bench.options), 0.0, 0);
+        bench.options.time_batch_ms = [&, step = int64_t{0}]() mutable {
+          const auto start = std::chrono::steady_clock::now();
+          dataset->MakeBatch(Split::kTrain, bench.options.train_batch_size, StepSeed(1, step++));
+          return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                           start)
+              .count();
+        };
+      }
+#endif
       return RunBench(bench.options, std::cout);
     }
 #ifdef MSACT_POLICY_HAS_SERVE

@@ -1,10 +1,12 @@
 #include "services/policy/model/host_memory.h"
 
 #include <gtest/gtest.h>
+#include <torch/torch.h>
 #include <malloc.h>
 
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 namespace msact::policy {
 namespace {
@@ -21,6 +23,37 @@ TEST(HostMemoryTest, LargeBlocksComeFromTheHeapAndStayForReuse) {
   EXPECT_LT(mallinfo2().hblkhd, mapped_before + kBytes) << "served by a fresh mmap";
   std::free(block);
   EXPECT_GE(mallinfo2().fordblks, kBytes) << "returned to the kernel instead of kept";
+}
+
+// The peak follows a block touched after the reset, and the reset brings it back down.
+TEST(HostMemoryTest, PeakResidentMemoryCoversWhatRanSinceTheReset) {
+  ASSERT_TRUE(ResetPeakResidentMemory());
+  const double before_mb = ResidentMemoryMb();
+  ASSERT_GT(before_mb, 0);
+  constexpr size_t kBytes = size_t{256} << 20;
+  {
+    std::vector<char> block(kBytes, 1);
+    EXPECT_GE(PeakResidentMemoryMb(), before_mb + 200);
+  }
+  malloc_trim(0);
+  ASSERT_TRUE(ResetPeakResidentMemory());
+  EXPECT_LT(PeakResidentMemoryMb(), before_mb + 100);
+}
+
+// The meter counts tensors alive, not what the heap keeps: a freed tensor leaves the count and
+// stays in the peak until the peak is reset.
+TEST(HostMemoryTest, TensorMemoryMeterCountsTensorsAlive) {
+  TensorMemoryMeter::Install();
+  TensorMemoryMeter::ResetPeak();
+  const double before_mb = TensorMemoryMeter::CurrentMb();
+  {
+    const torch::Tensor block = torch::ones({64, 1024, 1024}, torch::kUInt8);  // 64 MiB
+    EXPECT_NEAR(TensorMemoryMeter::CurrentMb(), before_mb + 64, 1);
+  }
+  EXPECT_NEAR(TensorMemoryMeter::CurrentMb(), before_mb, 1);
+  EXPECT_NEAR(TensorMemoryMeter::PeakMb(), before_mb + 64, 1);
+  TensorMemoryMeter::ResetPeak();
+  EXPECT_NEAR(TensorMemoryMeter::PeakMb(), before_mb, 1);
 }
 
 }  // namespace

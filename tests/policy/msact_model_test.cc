@@ -96,6 +96,24 @@ TEST_F(MsactModelTest, SoftArgmaxIsDifferentiable) {
   }
 }
 
+// The attention module runs a few frames through im2col + BLAS and a large batch through
+// oneDNN in channels-last (ForwardSmallConv): both must give the same points. In eval mode the
+// batch norms use their running statistics, so the points do not depend on the batch.
+TEST_F(MsactModelTest, AttentionPointsAgreeBetweenSmallAndLargeBatches) {
+  for (Variant variant : {Variant::kSa, Variant::kMsact}) {
+    MsactModel dut(TinyConfig(variant, 1));
+    dut->eval();
+    torch::NoGradGuard no_grad;
+    const ModelConfig& c = dut->config();
+    const torch::Tensor frames = torch::randint(
+        0, 256, {70, 3, c.attention_image_height_px, c.attention_image_width_px}, torch::kUInt8);
+    const torch::Tensor large = dut->ExtractPoints(0, frames);
+    const torch::Tensor small = torch::cat(
+        {dut->ExtractPoints(0, frames.slice(0, 0, 35)), dut->ExtractPoints(0, frames.slice(0, 35))});
+    EXPECT_LT((large - small).abs().max().item<double>(), 1e-4) << ToString(variant);
+  }
+}
+
 TEST_F(MsactModelTest, HeadsHaveTheirShapesForOneAndFourCameras) {
   for (Variant variant : {Variant::kAct, Variant::kSa, Variant::kMsact}) {
     for (int cameras : {1, 4}) {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "services/common/episode_io.h"
 #include "services/policy/model/checkpoint.h"
 #include "services/policy/model/synthetic_scene.h"
@@ -143,6 +145,25 @@ TEST_F(TrainerTest, DatasetSamplesActChunksWithPaddingAndNormalisation) {
   }
 }
 
+// Holding the decoded frames in RAM changes where a batch's pixels come from, not what they are.
+TEST_F(TrainerTest, CachedAndStreamedFramesGiveTheSameBatches) {
+  const EpisodeDataset cached((root_ / "episodes").string(), model_, 0.2, 1, /*budget=*/1e6);
+  const EpisodeDataset streamed((root_ / "episodes").string(), model_, 0.2, 1, /*budget=*/0);
+  ASSERT_TRUE(cached.frames_cached());
+  EXPECT_GT(cached.frame_cache_mb(), 0);
+  ASSERT_FALSE(streamed.frames_cached());
+  const TrainingBatch a = cached.MakeBatch(Split::kTrain, 8, 5);
+  const TrainingBatch b = streamed.MakeBatch(Split::kTrain, 8, 5);
+  ASSERT_EQ(a.input.images.size(), b.input.images.size());
+  for (size_t c = 0; c < a.input.images.size(); ++c) {
+    EXPECT_TRUE(torch::equal(a.input.images[c], b.input.images[c]));
+  }
+  ASSERT_EQ(a.targets.future_frames.size(), b.targets.future_frames.size());
+  for (size_t c = 0; c < a.targets.future_frames.size(); ++c) {
+    EXPECT_TRUE(torch::equal(a.targets.future_frames[c], b.targets.future_frames[c]));
+  }
+}
+
 TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   const TrainSummary full = Train(SmallRun("full"));
   EXPECT_EQ(full.steps_done, 6);
@@ -155,6 +176,10 @@ TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   LoadedCheckpoint final =
       LoadCheckpoint((root_ / "full" / "final").string(), torch::kCPU, Variant::kMsact);
   EXPECT_EQ(final.config.image_height_px, 96);
+  EXPECT_GT(full.steps_per_s, 0);
+  EXPECT_GE(full.data_wait_fraction, 0);
+  EXPECT_LE(full.data_wait_fraction, 1);
+  EXPECT_GT(full.peak_resident_mb, 10);
 
   TrainConfig resume = SmallRun("resumed");
   resume.resume_from = (root_ / "full" / "checkpoints" / "step_00000003").string();
@@ -164,6 +189,20 @@ TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   ASSERT_EQ(a.size(), 6u);
   ASSERT_EQ(b.size(), 3u);
   for (size_t i = 0; i < b.size(); ++i) EXPECT_EQ(b[i], a[i + 3]) << "step " << i + 4;
+}
+
+// bf16 autocast trains the same model: finite losses, checkpoints in float32.
+TEST_F(TrainerTest, TrainsUnderBfloat16Autocast) {
+  TrainConfig c = SmallRun("bf16");
+  c.precision = Precision::kBfloat16;
+  const TrainSummary summary = Train(c);
+  EXPECT_EQ(summary.steps_done, 6);
+  EXPECT_TRUE(std::isfinite(summary.final_train_loss));
+  LoadedCheckpoint final =
+      LoadCheckpoint((root_ / "bf16" / "final").string(), torch::kCPU, Variant::kMsact);
+  for (const auto& p : final.model->parameters()) {
+    EXPECT_EQ(p.scalar_type(), torch::kFloat32);
+  }
 }
 
 TEST_F(TrainerTest, RefusesDirectoriesWithoutUsableEpisodes) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <memory>
 #include <set>
 #include <vector>
@@ -12,6 +13,7 @@
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
+#include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/model/synthetic_scene.h"
 
@@ -47,17 +49,6 @@ class Stopwatch {
   torch::Device device_;
   std::chrono::steady_clock::time_point start_;
 };
-
-ModelConfig BenchModelConfig(Variant variant, const BenchOptions& options) {
-  ModelConfig c;
-  c.variant = variant;
-  c.camera_names.assign(kBenchCameras, kBenchCameras + options.num_cameras);
-  c.attention_camera_names = DefaultAttentionCameras(c.camera_names);
-  c.image_height_px = options.image_height_px;
-  c.image_width_px = options.image_width_px;
-  Validate(c);
-  return c;
-}
 
 ModelInput RandomInput(const ModelConfig& c, int batch, const torch::Device& device) {
   ModelInput input;
@@ -100,6 +91,9 @@ struct Subject {
   TrainingTargets train_targets;
   std::unique_ptr<torch::optim::AdamW> optimizer;
   std::vector<double> forward_ms, train_step_ms;
+  std::vector<StepTimings> phases;
+  std::vector<double> attention_ms;  // the attention modules' share of a step, timed alone
+  double step_peak_mb = 0, tensors_before_step_mb = 0;  // [MiB] CPU tensors (TensorMemoryMeter)
 };
 
 Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::Device& device) {
@@ -118,19 +112,59 @@ Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::D
   return s;
 }
 
-double TimeForward(Subject& s, Stopwatch& watch) {
+double TimeForward(Subject& s, Stopwatch& watch, Precision precision) {
   s.model->eval();
   torch::NoGradGuard no_grad;
+  const AutocastScope autocast(precision, s.input.qpos.device());
   watch.Start();
   s.model->Forward(s.input);
   return watch.ElapsedMs();
 }
 
-double TimeTrainStep(Subject& s, Stopwatch& watch) {
+double TimeTrainStep(Subject& s, Stopwatch& watch, Precision precision) {
   s.model->train();
+  const AutocastScope autocast(precision, s.input.qpos.device());
+  s.tensors_before_step_mb = TensorMemoryMeter::CurrentMb();
+  TensorMemoryMeter::ResetPeak();
+  StepTimings phases;
   watch.Start();
-  TrainStep(s.model, *s.optimizer, s.train_input, s.train_targets);
+  TrainStep(s.model, *s.optimizer, s.train_input, s.train_targets, &phases);
+  const double ms = watch.ElapsedMs();
+  s.step_peak_mb = std::max(s.step_peak_mb, TensorMemoryMeter::PeakMb());
+  s.phases.push_back(phases);
+  return ms;
+}
+
+// What the attention modules add to a training step: their forward over the current frames and
+// the B x K future frames of L_att (through the targets unless they are detached) and the
+// backward of that, timed alone on the step's inputs.
+double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
+  const ModelConfig& c = s.model->config();
+  s.model->train();
+  const AutocastScope autocast(precision, s.input.qpos.device());
+  const auto& names = c.camera_names;
+  watch.Start();
+  torch::Tensor sum = torch::zeros({}, s.train_input.qpos.options());
+  for (int a = 0; a < c.num_attention_cameras(); ++a) {
+    const size_t camera = static_cast<size_t>(
+        std::find(names.begin(), names.end(), c.attention_camera_names[a]) - names.begin());
+    sum = sum + s.model->ExtractPoints(a, s.train_input.images[camera]).sum();
+    const torch::Tensor& future = s.train_targets.future_frames[a];
+    const torch::Tensor flat = future.flatten(0, 1);
+    if (c.detach_attention_targets) {
+      torch::NoGradGuard no_grad;
+      s.model->ExtractPoints(a, flat);
+    } else {
+      sum = sum + s.model->ExtractPoints(a, flat).sum();
+    }
+  }
+  sum.backward();
+  s.model->zero_grad();
   return watch.ElapsedMs();
+}
+
+double Median(const std::vector<double>& values) {
+  return values.empty() ? 0 : Percentile(values, 0.5);
 }
 
 double Mean(const std::vector<double>& values) {
@@ -167,6 +201,23 @@ int RunTracking(const BenchOptions& options, std::ostream& out) {
 }
 
 }  // namespace
+
+ModelConfig BenchModelConfig(Variant variant, const BenchOptions& options) {
+  ModelConfig c;
+  if (!options.model_config_json.empty()) {
+    std::ifstream in(options.model_config_json);
+    if (!in) throw PolicyConfigError("bench: cannot read " + options.model_config_json);
+    c = ModelConfigFromJson(
+        std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
+  }
+  c.variant = variant;
+  c.camera_names.assign(kBenchCameras, kBenchCameras + options.num_cameras);
+  c.attention_camera_names = DefaultAttentionCameras(c.camera_names);
+  c.image_height_px = options.image_height_px;
+  c.image_width_px = options.image_width_px;
+  Validate(c);
+  return c;
+}
 
 double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
   std::vector<double> ratios;
@@ -207,29 +258,38 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     throw PolicyConfigError("bench: --device " + options.device + " but CUDA is not available");
   }
   out << "BLAS: " << LoadedBlasLibraries() << "\n"
-      << "device " << options.device << ", threads " << torch::get_num_threads() << "\n";
+      << "device " << options.device << ", threads " << torch::get_num_threads() << ", precision "
+      << ToString(options.precision) << "\n";
   if (options.tracking) return RunTracking(options, out);
 
   out << "cameras " << options.num_cameras << " at " << options.image_height_px << "x"
       << options.image_width_px << ", " << options.iterations << " forward passes after "
       << options.warmup_iterations << " warm-up, training step at batch "
       << options.train_batch_size << "\n";
+  TensorMemoryMeter::Install();
   std::vector<Subject> subjects;
   subjects.push_back(MakeSubject(Variant::kAct, options, device));
   if (options.variant != Variant::kAct) {
     subjects.push_back(MakeSubject(options.variant, options, device));
   }
   Stopwatch watch(device);
+  const Precision precision = options.precision;
   for (int i = 0; i < options.warmup_iterations; ++i) {
-    for (Subject& s : subjects) TimeForward(s, watch);
+    for (Subject& s : subjects) TimeForward(s, watch, precision);
   }
   for (int i = 0; i < options.iterations; ++i) {
-    for (Subject& s : subjects) s.forward_ms.push_back(TimeForward(s, watch));
+    for (Subject& s : subjects) s.forward_ms.push_back(TimeForward(s, watch, precision));
   }
+  std::vector<double> batch_ms;
   if (options.train_iterations > 0) {
-    for (Subject& s : subjects) TimeTrainStep(s, watch);  // warm-up
+    for (Subject& s : subjects) TimeTrainStep(s, watch, precision);  // warm-up
+    for (Subject& s : subjects) s.phases.clear();
     for (int i = 0; i < options.train_iterations; ++i) {
-      for (Subject& s : subjects) s.train_step_ms.push_back(TimeTrainStep(s, watch));
+      for (Subject& s : subjects) {
+        s.train_step_ms.push_back(TimeTrainStep(s, watch, precision));
+        if (s.variant != Variant::kAct) s.attention_ms.push_back(TimeAttention(s, watch, precision));
+      }
+      if (options.time_batch_ms) batch_ms.push_back(options.time_batch_ms());
     }
   }
   out << std::fixed << std::setprecision(1);
@@ -237,9 +297,33 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     out << std::left << std::setw(6) << ToString(s.variant) << std::right << " forward p50 "
         << Percentile(s.forward_ms, 0.5) << " ms, p99 " << Percentile(s.forward_ms, 0.99)
         << " ms, mean " << Mean(s.forward_ms) << " ms";
-    if (!s.train_step_ms.empty())
-      out << "; train step " << Percentile(s.train_step_ms, 0.5) << " ms";
+    if (!s.train_step_ms.empty()) {
+      const double step_ms = Median(s.train_step_ms);
+      std::vector<double> forward, backward, optimizer;
+      for (const StepTimings& p : s.phases) {
+        forward.push_back(p.forward_ms);
+        backward.push_back(p.backward_ms);
+        optimizer.push_back(p.optimizer_ms);
+      }
+      out << "; train step " << step_ms << " ms (" << std::setprecision(3) << 1000.0 / step_ms
+          << std::setprecision(1) << " steps/s)\n"
+          << "       step: forward " << Median(forward) << " ms, backward " << Median(backward)
+          << " ms, optimizer " << Median(optimizer) << " ms";
+      if (!s.attention_ms.empty()) {
+        out << "; attention modules fwd+bwd " << Median(s.attention_ms) << " ms ("
+            << 100.0 * Median(s.attention_ms) / step_ms << "% of the step)";
+      }
+      if (s.step_peak_mb > 0) {
+        out << "\n       step: CPU tensor memory peak " << s.step_peak_mb << " MiB, of which "
+            << s.step_peak_mb - s.tensors_before_step_mb
+            << " MiB allocated by the step (activations, gradients, temporaries)";
+      }
+    }
     out << "\n";
+  }
+  if (!batch_ms.empty()) {
+    out << "batch assembly from the dataset " << Median(batch_ms) << " ms per batch of "
+        << options.train_batch_size << " (built by background threads during the step)\n";
   }
   if (subjects.size() == 2) {
     const Subject &act = subjects[0], &variant = subjects[1];
@@ -251,6 +335,7 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     }
     out << "\n";
   }
+  out << "process peak resident memory " << PeakResidentMemoryMb() << " MiB\n";
   return 0;
 }
 

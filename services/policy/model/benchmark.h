@@ -1,10 +1,12 @@
 #pragma once
 
+#include <functional>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "services/policy/model/model_config.h"
+#include "services/policy/model/precision.h"
 
 namespace msact::policy {
 
@@ -21,19 +23,33 @@ struct BenchOptions {
   int iterations = 20;  ///< timed inference forward passes
   int train_batch_size = 8;
   int train_iterations = 2;  ///< timed training steps (after one warm-up step)
+  Precision precision = Precision::kFloat32;  ///< autocast of forward passes and training steps
+  /// A ModelConfig JSON (e.g. a checkpoint's or a protocol's model) whose sizes replace the
+  /// paper's defaults; variant, cameras and image size still come from the fields above.
+  std::string model_config_json;
+  /// Times one training batch's assembly from a real dataset [ms] when set (the dataset
+  /// pipeline lives in the training library; `msact-policy bench --episodes DIR` passes it).
+  std::function<double()> time_batch_ms;
   bool tracking = false;     ///< instead: tracking figure with L_att, detached targets, no L_att
   int tracking_steps = 600;
 };
 
 /// Runs the benchmark, printing to `out`: the BLAS libraries loaded, then for ACT and (unless
-/// the variant is ACT) the chosen variant, inference p50/p99/mean [ms] and the training step
-/// time [ms] at the batch size, then the variant/ACT ratios. The two models are timed in
+/// the variant is ACT) the chosen variant, inference p50/p99/mean [ms], the training step time
+/// [ms] at the batch size with its breakdown (batch assembly when time_batch_ms is set,
+/// forward, backward, optimizer; the attention modules' forward + backward share) and the
+/// step's peak resident memory [MiB], then the variant/ACT ratios. The two models are timed in
 /// alternation, pass by pass, and the ratio is the median over back-to-back pairs, so that it
 /// holds on a loaded machine. With `tracking`, instead trains a small model on the synthetic
 /// scene with L_att, with L_att on detached targets and without L_att, and prints the tracking
 /// figure of each (see MeasureTracking). Returns a process exit code; configuration errors throw
 /// PolicyConfigError. Sets torch's global thread count. Call from one thread.
 int RunBench(const BenchOptions& options, std::ostream& out);
+
+/// The model `variant` the benchmark times: the paper's sizes (or model_config_json's) with
+/// options' cameras (top, front, left_wrist, right_wrist: the first num_cameras) and image size.
+/// @throws PolicyConfigError.
+ModelConfig BenchModelConfig(Variant variant, const BenchOptions& options);
 
 /// Median over i of b[i] / a[i], for timings a[i] and b[i] taken back to back (pass i of two
 /// subjects timed in alternation): the ratio of b to a that a drifting machine load leaves

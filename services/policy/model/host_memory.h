@@ -17,3 +17,33 @@ namespace msact::policy {
 void KeepLargeHostBuffersForReuse();
 
 }  // namespace msact::policy
+
+namespace msact::policy {
+
+/// This process's resident memory now (VmRSS) and its peak since start or the last
+/// ResetPeakResidentMemory (VmHWM) [MiB], from /proc/self/status; 0 where that is unreadable.
+double ResidentMemoryMb();
+double PeakResidentMemoryMb();
+/// Restarts the peak at the current resident size (writes "5" to /proc/self/clear_refs, Linux
+/// 4.0+), so that PeakResidentMemoryMb afterwards is the peak of what ran since. Returns false
+/// where the kernel refuses.
+bool ResetPeakResidentMemory();
+
+}  // namespace msact::policy
+
+namespace msact::policy {
+
+/// Counts the bytes of LibTorch's CPU tensors (every allocation through c10's CPU allocator):
+/// what a forward pass or training step needs, free of what the heap keeps for reuse (which
+/// the process's resident size includes). Install once, before the tensors to count exist;
+/// tensors allocated before are freed uncounted (the count cannot go below what was counted).
+class TensorMemoryMeter {
+ public:
+  /// Puts the counting allocator in front of c10's CPU allocator (idempotent, thread-safe).
+  static void Install();
+  static double CurrentMb();  ///< [MiB] counted tensor bytes alive now
+  static double PeakMb();     ///< [MiB] the most alive at once since the last ResetPeak
+  static void ResetPeak();    ///< restarts the peak at the current count
+};
+
+}  // namespace msact::policy

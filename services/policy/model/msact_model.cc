@@ -1,7 +1,10 @@
 #include "services/policy/model/msact_model.h"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
+
+#include <torch/cuda.h>
 
 namespace msact::policy {
 namespace {
@@ -92,6 +95,12 @@ torch::nn::LayerNorm MakeNorm(const ModelConfig& c) {
   return torch::nn::LayerNorm(torch::nn::LayerNormOptions({c.hidden_dim}));
 }
 
+// LayerNorm of float32 `x`: under bf16 autocast the residual sums can arrive in bfloat16, and
+// LibTorch 1.13's CPU layer norm needs its input in its weights' type. A no-op in float32.
+torch::Tensor Norm(torch::nn::LayerNorm& norm, const torch::Tensor& x) {
+  return norm->forward(x.to(torch::kFloat32));
+}
+
 // DETR post-norm encoder layer: positions are added to queries and keys of every layer. Member
 // names are PyTorch's (self_attn, linear1, norm1, ...), as in ACT's checkpoints.
 class EncoderLayerImpl : public torch::nn::Module {
@@ -108,9 +117,9 @@ class EncoderLayerImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& src, const torch::Tensor& pos,
                         const torch::Tensor& key_padding_mask) {
     const torch::Tensor q = src + pos;
-    torch::Tensor x = norm1_(
-        src + dropout_(std::get<0>(self_attn_->forward(q, q, src, key_padding_mask, false))));
-    return norm2_(x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
+    torch::Tensor x = Norm(norm1_, src + dropout_(std::get<0>(self_attn_->forward(
+                                               q, q, src, key_padding_mask, false))));
+    return Norm(norm2_, x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
   }
 
  private:
@@ -138,11 +147,11 @@ class DecoderLayerImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& tgt, const torch::Tensor& memory,
                         const torch::Tensor& pos, const torch::Tensor& query_pos) {
     const torch::Tensor q = tgt + query_pos;
-    torch::Tensor x =
-        norm1_(tgt + dropout_(std::get<0>(self_attn_->forward(q, q, tgt, torch::Tensor(), false))));
-    x = norm2_(x + dropout_(std::get<0>(cross_attn_->forward(x + query_pos, memory + pos, memory,
-                                                             torch::Tensor(), false))));
-    return norm3_(x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
+    torch::Tensor x = Norm(
+        norm1_, tgt + dropout_(std::get<0>(self_attn_->forward(q, q, tgt, torch::Tensor(), false))));
+    x = Norm(norm2_, x + dropout_(std::get<0>(cross_attn_->forward(
+                             x + query_pos, memory + pos, memory, torch::Tensor(), false))));
+    return Norm(norm3_, x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
   }
 
  private:
@@ -160,18 +169,24 @@ torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
 }
 
 // On CPU, torch::nn::Conv2d runs through oneDNN, which spends far longer re-laying-out the few
-// channels of the attention module's convolutions (3 to 128, at 120x160) than computing them:
-// one MSA pass took 18 ms that way and 3-4 ms through ATen's im2col + BLAS convolution, which is
-// what runs here on CPU (same weights, same arithmetic, differentiable). Elsewhere (CUDA) the
-// module's own forward, i.e. cuDNN.
+// channels of the attention module's convolutions (3 to 128, at 120x160) than computing them
+// for a few frames: one MSA pass over one frame took 18 ms that way and 3-4 ms through ATen's
+// im2col + BLAS convolution. Over the hundreds of frames of the L_att targets it is the other
+// way round: ATen's convolution runs its backward frame by frame through small products
+// (5.6 s of a 12 s MSA forward + backward over 800 frames), while oneDNN's is batched. So on CPU
+// a few frames go through im2col + BLAS and a large batch through oneDNN (same weights, same
+// arithmetic up to summation order, differentiable). Elsewhere (CUDA) the module's own forward.
+constexpr int64_t kOneDnnMinFrames = 64;
+
 torch::Tensor ForwardSmallConv(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
-  if (!x.is_cpu()) return conv.forward(x);
+  if (!x.is_cpu() || x.size(0) >= kOneDnnMinFrames) return conv.forward(x);
   const auto& o = conv.options;
-  const auto& padding = c10::get<torch::ExpandingArray<2>>(o.padding());
+  // Every convolution here pads by half its (odd) kernel.
+  const int64_t pad_h = (*o.kernel_size())[0] / 2, pad_w = (*o.kernel_size())[1] / 2;
   return at::thnn_conv2d(x, conv.weight, *o.kernel_size(),
                          conv.bias.defined() ? c10::optional<torch::Tensor>(conv.bias)
                                              : c10::optional<torch::Tensor>(),
-                         *o.stride(), *padding);
+                         *o.stride(), {pad_h, pad_w});
 }
 
 // One MSA/SA stage (a ConvBnRelu Sequential) through ForwardSmallConv.
@@ -190,18 +205,21 @@ torch::Tensor MaskedL1(const torch::Tensor& a, const torch::Tensor& b, const tor
 }  // namespace
 
 torch::Tensor SoftArgmax2d(const torch::Tensor& maps, double temperature) {
-  TORCH_CHECK(maps.dim() == 4 && maps.size(2) >= 2 && maps.size(3) >= 2,
-              "SoftArgmax2d needs (B, C, H, W) maps with H, W >= 2, got ", maps.sizes());
-  const int64_t b = maps.size(0), c = maps.size(1), h = maps.size(2), w = maps.size(3);
+  return ExpectedPixelCoordinates(maps * (1.0 / temperature));
+}
+
+torch::Tensor ExpectedPixelCoordinates(const torch::Tensor& logits) {
+  TORCH_CHECK(logits.dim() == 4 && logits.size(2) >= 2 && logits.size(3) >= 2,
+              "soft-argmax needs (B, C, H, W) maps with H, W >= 2, got ", logits.sizes());
+  const int64_t b = logits.size(0), c = logits.size(1), h = logits.size(2), w = logits.size(3);
   // torch::softmax subtracts the maximum before exponentiating: stable at T = 0.001.
-  const torch::Tensor prob =
-      torch::softmax(maps.reshape({b, c, h * w}) / temperature, -1).view({b, c, h, w});
-  const auto options = maps.options();
-  const torch::Tensor xs = torch::linspace(0.0, 1.0, w, options);
-  const torch::Tensor ys = torch::linspace(0.0, 1.0, h, options);
-  const torch::Tensor x = (prob.sum(2) * xs).sum(-1);
-  const torch::Tensor y = (prob.sum(3) * ys).sum(-1);
-  return torch::stack({x, y}, -1);
+  const torch::Tensor prob = torch::softmax(logits.reshape({b, c, h * w}), -1);
+  // The expectation as one (B*C, HW) x (HW, 2) product reads the probabilities once, where
+  // separate row and column sums read them twice and allocate partial sums.
+  const auto options = logits.options();
+  const torch::Tensor xs = torch::linspace(0.0, 1.0, w, options).repeat({h});
+  const torch::Tensor ys = torch::linspace(0.0, 1.0, h, options).repeat_interleave(w);
+  return torch::matmul(prob, torch::stack({xs, ys}, 1));
 }
 
 torch::Tensor SinePositionEmbedding2d(int64_t height, int64_t width, int64_t dim,
@@ -315,20 +333,25 @@ SpatialAttentionImpl::SpatialAttentionImpl(const ModelConfig& c)
   fuse_norm_ = register_module("fuse_norm", torch::nn::BatchNorm2d(c.num_points));
 }
 
-torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
+torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
   std::vector<torch::Tensor> stage_out;
-  torch::Tensor x = images;
+  // oneDNN (large batches, see ForwardSmallConv) works in channels-last natively; given
+  // channels-first it reorders every input and gradient.
+  const torch::Tensor input = images.is_cpu() && images.size(0) >= kOneDnnMinFrames
+                                  ? images.contiguous(at::MemoryFormat::ChannelsLast)
+                                  : images;
+  torch::Tensor x = input;
   for (auto& stage : stages_) {
     x = ForwardStage(stage, x);
     stage_out.push_back(x);
   }
-  if (variant_ == Variant::kSa) {
-    return fuse_norm_(ForwardSmallConv(*query_projs_[0], stage_out.back()));
-  }
+  if (variant_ == Variant::kSa) return ForwardSmallConv(*query_projs_[0], stage_out.back());
 
+  // mean_s(Query_s * Key) / sqrt(HW) = Key * (sum_s Query_s) * scale: the same map with one
+  // full-resolution product instead of three, and fewer full-resolution tensors kept for the
+  // backward pass (the L_att targets run this over B x K frames).
   const int64_t h = images.size(2), w = images.size(3);
-  const torch::Tensor key = ForwardSmallConv(*key_proj_, images);  // (B, N, H, W)
-  torch::Tensor sum;
+  torch::Tensor query_sum;
   for (size_t s = 0; s < stage_out.size(); ++s) {
     torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]);
     if (query.size(2) != h || query.size(3) != w) {
@@ -340,15 +363,31 @@ torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
       }
       query = F::interpolate(query, options);
     }
-    const torch::Tensor map = query * key;
-    sum = s == 0 ? map : sum + map;
+    query_sum = s == 0 ? query : query_sum + query;
   }
   const double scale = 1.0 / (static_cast<double>(stage_out.size()) * std::sqrt(h * w));
-  return fuse_norm_(sum * scale);
+  return ForwardSmallConv(*key_proj_, input) * query_sum.mul_(scale);
+}
+
+torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
+  return fuse_norm_(PreNormMap(images));
 }
 
 torch::Tensor SpatialAttentionImpl::forward(const torch::Tensor& images) {
-  return SoftArgmax2d(FusedMap(images), temperature_);
+  // BatchNorm2d then the soft-argmax's division by T, with 1/T folded into the normalisation's
+  // affine weight and bias: the same values and gradients, one full-resolution pass less.
+  torch::nn::BatchNorm2dImpl& norm = *fuse_norm_;
+  if (norm.is_training()) norm.num_batches_tracked += 1;
+  const double inverse_t = 1.0 / temperature_;
+  const torch::Tensor logits =
+      F::batch_norm(PreNormMap(images), norm.running_mean, norm.running_var,
+                    F::BatchNormFuncOptions()
+                        .weight(norm.weight * inverse_t)
+                        .bias(norm.bias * inverse_t)
+                        .training(norm.is_training())
+                        .momentum(norm.options.momentum())
+                        .eps(norm.options.eps()));
+  return ExpectedPixelCoordinates(logits);
 }
 
 MsactModelImpl::MsactModelImpl(const ModelConfig& config) : config_(config) {
@@ -400,19 +439,27 @@ MsactModelImpl::MsactModelImpl(const ModelConfig& config) : config_(config) {
 }
 
 torch::Tensor MsactModelImpl::Normalise(const torch::Tensor& images) const {
+  // (x / 255 - mean) / std as x * scale + shift, in one new tensor: the L_att targets pass
+  // B x K frames through here, and every extra full-size temporary costs a pass over memory.
+  const bool is_uint8 = images.scalar_type() == torch::kUInt8;
   const auto options = torch::TensorOptions().dtype(torch::kFloat32).device(images.device());
-  const torch::Tensor mean =
-      torch::tensor({kImageNetMean[0], kImageNetMean[1], kImageNetMean[2]}, options)
-          .view({1, 3, 1, 1});
-  const torch::Tensor std =
-      torch::tensor({kImageNetStd[0], kImageNetStd[1], kImageNetStd[2]}, options)
-          .view({1, 3, 1, 1});
-  return (ToUnitFloat(images) - mean) / std;
+  std::vector<float> scale(3), shift(3);
+  for (int c = 0; c < 3; ++c) {
+    scale[c] = (is_uint8 ? 1.0f / 255.0f : 1.0f) / kImageNetStd[c];
+    shift[c] = -kImageNetMean[c] / kImageNetStd[c];
+  }
+  const torch::Tensor scale_t = torch::tensor(scale, options).view({1, 3, 1, 1});
+  const torch::Tensor shift_t = torch::tensor(shift, options).view({1, 3, 1, 1});
+  if (is_uint8) return images.to(torch::kFloat32).mul_(scale_t).add_(shift_t);
+  return torch::addcmul(shift_t, images.to(torch::kFloat32), scale_t);
 }
 
 torch::Tensor MsactModelImpl::EncodeLatent(const torch::Tensor& qpos,
                                            const TrainingTargets& targets, torch::Tensor* mu,
                                            torch::Tensor* logvar) {
+  // LibTorch 1.13 has no CPU masked_fill for the bfloat16 scores that the key padding mask
+  // needs, so under CPU autocast this encoder (training only) runs in float32.
+  const c10::impl::ExcludeDispatchKeyGuard no_cpu_autocast(c10::DispatchKey::AutocastCPU);
   const ModelConfig& c = config_;
   const int64_t b = qpos.size(0), k = c.chunk_size;
   Check(targets.actions.sizes() == torch::IntArrayRef({b, k, c.num_joints}),
@@ -470,9 +517,20 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
   }
 
   // One backbone pass over all cameras: (C * B, 3, H, W) -> (C * h * w, B, D) tokens.
-  std::vector<torch::Tensor> normalised;
-  for (const auto& image : input.images) normalised.push_back(Normalise(image));
-  const torch::Tensor features = input_proj_(backbone_(torch::cat(normalised, 0)));
+  // Concatenated before normalising (uint8 is a quarter of the bytes), unless dtypes differ.
+  bool same_dtype = true;
+  for (const auto& image : input.images) {
+    same_dtype = same_dtype && image.scalar_type() == input.images[0].scalar_type();
+  }
+  torch::Tensor normalised;
+  if (same_dtype) {
+    normalised = Normalise(num_cameras == 1 ? input.images[0] : torch::cat(input.images, 0));
+  } else {
+    std::vector<torch::Tensor> per_camera;
+    for (const auto& image : input.images) per_camera.push_back(Normalise(image));
+    normalised = torch::cat(per_camera, 0);
+  }
+  const torch::Tensor features = input_proj_(backbone_(normalised));
   const int64_t fh = features.size(2), fw = features.size(3);
   tokens.push_back(features.view({num_cameras, b, d, fh * fw})
                        .permute({0, 3, 1, 2})
@@ -493,7 +551,7 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
   for (auto& layer : *decoder_layers_) {
     hs = layer->as<DecoderLayerImpl>()->forward(hs, memory, pos, query_pos);
   }
-  hs = decoder_norm_(hs).transpose(0, 1);  // (B, K, D), the last decoder layer's output
+  hs = Norm(decoder_norm_, hs).transpose(0, 1);  // (B, K, D), the last decoder layer's output
 
   out.actions = action_head_(hs);
   for (int a = 0; a < c.num_attention_cameras(); ++a) {
@@ -506,8 +564,10 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
 torch::Tensor MsactModelImpl::ExtractPoints(int attention_index, const torch::Tensor& frames) {
   Check(attention_index >= 0 && attention_index < config_.num_attention_cameras(),
         "no attention camera " + std::to_string(attention_index));
-  return attention_[attention_index]->as<SpatialAttentionImpl>()->forward(
-      Normalise(ResizeForAttention(ToUnitFloat(frames), config_)));
+  const bool at_attention_size = frames.size(-2) == config_.attention_image_height_px &&
+                                 frames.size(-1) == config_.attention_image_width_px;
+  return attention_[attention_index]->as<SpatialAttentionImpl>()->forward(Normalise(
+      at_attention_size ? frames : ResizeForAttention(ToUnitFloat(frames), config_)));
 }
 
 LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingTargets& targets) {
@@ -580,12 +640,25 @@ LossValues ToValues(const LossTerms& terms) {
 }
 
 LossValues TrainStep(MsactModel& model, torch::optim::Optimizer& optimizer, const ModelInput& input,
-                     const TrainingTargets& targets) {
+                     const TrainingTargets& targets, StepTimings* timings) {
+  const bool cuda = input.qpos.is_cuda();
+  auto start = std::chrono::steady_clock::now();
+  auto lap_ms = [&] {
+    if (cuda) torch::cuda::synchronize();
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - start).count();
+    start = now;
+    return ms;
+  };
   optimizer.zero_grad();
+  const double zero_ms = timings ? lap_ms() : 0;
   const ModelOutput output = model->Forward(input, &targets);
   const LossTerms loss = model->ComputeLoss(output, targets);
+  if (timings) timings->forward_ms = lap_ms();
   loss.total.backward();
+  if (timings) timings->backward_ms = lap_ms();
   optimizer.step();
+  if (timings) timings->optimizer_ms = zero_ms + lap_ms();
   return ToValues(loss);
 }
 

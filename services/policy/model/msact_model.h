@@ -15,6 +15,9 @@ namespace msact::policy {
 /// x to the right, y down. Differentiable.
 torch::Tensor SoftArgmax2d(const torch::Tensor& maps, double temperature);
 
+/// SoftArgmax2d at temperature 1, i.e. of logits already divided by T: (B, C, H, W) -> (B, C, 2).
+torch::Tensor ExpectedPixelCoordinates(const torch::Tensor& logits);
+
 /// DETR's 2D sine position embedding (normalised, scale 2*pi, temperature 10000) of an
 /// (height x width) feature map: (1, dim, height, width), first dim/2 channels from y, rest x.
 torch::Tensor SinePositionEmbedding2d(int64_t height, int64_t width, int64_t dim,
@@ -74,6 +77,7 @@ class SpatialAttentionImpl : public torch::nn::Module {
   torch::Tensor FusedMap(const torch::Tensor& images);
 
  private:
+  torch::Tensor PreNormMap(const torch::Tensor& images);  // FusedMap before the BatchNorm2d
   Variant variant_;
   double temperature_;
   QueryResize query_resize_;
@@ -202,9 +206,15 @@ struct LossValues {
 };
 LossValues ToValues(const LossTerms& terms);
 
+/// Wall time of TrainStep's phases [ms]: forward (with the loss), backward, optimizer step
+/// (with zero grad). On CUDA each phase ends with a device synchronisation.
+struct StepTimings {
+  double forward_ms = 0, backward_ms = 0, optimizer_ms = 0;
+};
+
 /// One optimisation step: zero grad, forward with targets, loss, backward, step. The model must
-/// be in train mode.
+/// be in train mode. With `timings`, records the time of each phase there.
 LossValues TrainStep(MsactModel& model, torch::optim::Optimizer& optimizer, const ModelInput& input,
-                     const TrainingTargets& targets);
+                     const TrainingTargets& targets, StepTimings* timings = nullptr);
 
 }  // namespace msact::policy

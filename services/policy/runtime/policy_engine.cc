@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "services/common/image_codec.h"
+#include "services/policy/model/precision.h"
 #include "services/policy/model/checkpoint.h"
 
 namespace msact::policy {
@@ -45,6 +46,7 @@ struct PolicyEngine::Impl {
   LoadedCheckpoint checkpoint;
   torch::Device device{torch::kCPU};
   std::string device_name;
+  Precision precision = Precision::kFloat32;
   std::vector<std::unique_ptr<ImageCodec>> codecs;  // one per camera thread
   std::vector<Image> decoded, resized;
   torch::Tensor host_images;  // (C, H, W, 3) uint8, pinned on CUDA hosts
@@ -54,6 +56,7 @@ PolicyEngine::PolicyEngine(const PolicyEngineConfig& config) : impl_(std::make_u
   torch::set_num_threads(std::max(1, config.threads));
   impl_->device = torch::Device(config.device);
   impl_->device_name = config.device;
+  impl_->precision = ParsePrecision(config.precision);
   impl_->checkpoint = LoadCheckpoint(config.checkpoint_dir, impl_->device);
   impl_->checkpoint.model->eval();
   const ModelConfig& model = impl_->checkpoint.config;
@@ -122,12 +125,17 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
   result.preprocess_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
-  ModelOutput output = impl.checkpoint.model->Forward(input);
+  ModelOutput output;
+  {
+    const AutocastScope autocast(impl.precision, impl.device);
+    output = impl.checkpoint.model->Forward(input);
+  }
   if (impl.device.is_cuda()) torch::cuda::synchronize();
   result.model_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
-  const torch::Tensor actions = DenormaliseActions(impl.checkpoint.stats, output.actions)
+  const torch::Tensor actions = DenormaliseActions(impl.checkpoint.stats,
+                                                   output.actions.to(torch::kFloat32))
                                     .to(torch::kCPU)
                                     .to(torch::kDouble)
                                     .contiguous();
@@ -135,8 +143,10 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
   result.num_joints = static_cast<int>(actions.size(2));
   result.actions.assign(actions.data_ptr<double>(), actions.data_ptr<double>() + actions.numel());
   for (size_t a = 0; a < output.current_points.size(); ++a) {
-    const torch::Tensor now = output.current_points[a].to(torch::kCPU).contiguous();
-    const torch::Tensor future = output.future_points[a].to(torch::kCPU).contiguous();
+    const torch::Tensor now =
+        output.current_points[a].to(torch::kCPU).to(torch::kFloat32).contiguous();
+    const torch::Tensor future =
+        output.future_points[a].to(torch::kCPU).to(torch::kFloat32).contiguous();
     result.current_points.emplace_back(now.data_ptr<float>(), now.data_ptr<float>() + now.numel());
     result.future_points.emplace_back(future.data_ptr<float>(),
                                       future.data_ptr<float>() + future.numel());

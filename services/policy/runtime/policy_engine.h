@@ -13,6 +13,8 @@ struct PolicyEngineConfig {
   std::string checkpoint_dir;
   std::string device = "cpu";  ///< "cpu", "cuda", "cuda:1"
   int threads = 2;             ///< intra-op CPU threads (torch::set_num_threads, process-wide)
+  /// Autocast of the forward pass ("fp32", "bf16", "fp16"; see Precision). Outputs are float32.
+  std::string precision = "fp32";
 };
 
 /// Runs a trained MSACT/ACT/SA checkpoint on observations: JPEG decode (TurboJPEG, one thread

@@ -29,6 +29,9 @@ CLI::App* AddServeCommand(CLI::App& app, ServeFlags* flags) {
   cmd->add_option("--checkpoint", flags->checkpoint, "checkpoint directory")->required();
   cmd->add_option("--device", flags->device, "cpu | cuda | cuda:N")->capture_default_str();
   cmd->add_option("--threads", flags->threads, "torch CPU threads")->capture_default_str();
+  cmd->add_option("--precision", flags->precision,
+                  "fp32 | bf16 | fp16 (CUDA): autocast of the forward pass")
+      ->capture_default_str();
   cmd->add_option("--answer", flags->answer,
                   "auto (wait in the sim's lockstep, else immediate) | wait | immediate")
       ->capture_default_str();
@@ -43,7 +46,7 @@ CLI::App* AddServeCommand(CLI::App& app, ServeFlags* flags) {
 int RunServeCommand(const ServeFlags& flags) {
   SetupLogging("msact-policy", flags.common.log_level);
   InstallShutdownHandlers();
-  PolicyEngine engine({flags.checkpoint, flags.device, flags.threads});
+  PolicyEngine engine({flags.checkpoint, flags.device, flags.threads, flags.precision});
   LcmNode node(ResolveLcmUrl(flags.common.lcm_url), "msact-policy");
   PolicyServiceConfig config;
   config.answer = ParseAnswerMode(flags.answer);
@@ -93,6 +96,8 @@ CLI::App* AddEndToEndBenchCommand(CLI::App& app, EndToEndBenchFlags* flags) {
   cmd->add_option("--image", flags->image, "camera and model resolution HxW");
   cmd->add_option("--device", flags->device)->capture_default_str();
   cmd->add_option("--threads", flags->threads)->capture_default_str();
+  cmd->add_option("--precision", flags->precision, "fp32 | bf16 | fp16 (CUDA)")
+      ->capture_default_str();
   cmd->add_option("--iterations", flags->iterations)->capture_default_str();
   cmd->add_option("--warmup", flags->warmup)->capture_default_str();
   return cmd;
@@ -115,7 +120,8 @@ class EndToEndSubject {
               ("msact_bench_e2e_" + ToString(variant) + std::to_string(getpid())))
                  .string()),
         config_(MakeConfig(flags, variant, height, width)),
-        engine_({SaveRandomCheckpoint(dir_, config_), flags.device, flags.threads}),
+        engine_({SaveRandomCheckpoint(dir_, config_), flags.device, flags.threads,
+                 flags.precision}),
         node_("memq://", "msact-policy-bench"),
         service_(MakeServiceConfig(), &engine_, &node_, &DefaultClock()) {
     node_.Subscribe<arm_command_t>(

@@ -14,6 +14,7 @@ struct ServeFlags {
   std::string checkpoint;
   std::string device = "cpu";
   int threads = 2;
+  std::string precision = "fp32";  ///< autocast of the forward pass (fp32 | bf16 | fp16)
   std::string answer = "auto";
   double max_frame_age_ms = 100;
   double ensemble_k = 0.01;
@@ -42,6 +43,7 @@ struct EndToEndBenchFlags {
   std::string image = "480x640";
   std::string device = "cpu";
   int threads = 2;
+  std::string precision = "fp32";
   int iterations = 10;
   int warmup = 2;
 };

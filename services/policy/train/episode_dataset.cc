@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <regex>
 
+#include <spdlog/spdlog.h>
+
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
+#include "services/common/progress.h"
 
 namespace msact::policy {
 namespace {
@@ -14,6 +18,16 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr float kMinStd = 0.01f;  // ACT clips the normalisation std below at this
+constexpr int64_t kResizeSliceFrames = 64;
+
+// [MiB] MemAvailable of /proc/meminfo (what can be allocated without swapping); 0 if unknown.
+double AvailableMemoryMb() {
+  std::ifstream meminfo("/proc/meminfo");
+  for (std::string line; std::getline(meminfo, line);) {
+    if (line.rfind("MemAvailable:", 0) == 0) return std::stod(line.substr(13)) / 1024;
+  }
+  return 0;
+}
 
 torch::Tensor ToTensor(const std::vector<float>& values, int64_t ticks, int64_t joints) {
   return torch::tensor(values, torch::kFloat32).view({ticks, joints});
@@ -41,6 +55,7 @@ struct EpisodeDataset::Episode {
   bool sim = false;
   bool jpeg = false;
   torch::Tensor qpos, action;                   // (T, J) raw
+  std::vector<torch::Tensor> frames;            // per camera (T, 3, H, W) uint8, when cached
   std::vector<torch::Tensor> attention_frames;  // per attention camera (T, 3, h, w) uint8
 };
 
@@ -52,7 +67,8 @@ uint64_t StepSeed(uint64_t seed, int64_t step) {
 }
 
 EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig& model,
-                               double validation_fraction, uint64_t split_seed)
+                               double validation_fraction, uint64_t split_seed,
+                               double frame_cache_budget_mb)
     : model_(model) {
   if (!fs::is_directory(episode_dir)) {
     throw DatasetError("episode directory " + episode_dir + " does not exist");
@@ -95,16 +111,52 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
     episode->qpos = ToTensor(episode->reader->ReadJointArray("qpos"), episode->num_ticks, joints);
     episode->action =
         ToTensor(episode->reader->ReadJointArray("action"), episode->num_ticks, joints);
-    for (int a = 0; a < model_.num_attention_cameras(); ++a) {
-      std::vector<torch::Tensor> frames;
-      for (int64_t t = 0; t < episode->num_ticks; ++t) {
-        frames.push_back(ResizeForAttention(
-            ReadModelFrame(*episode, model_.attention_camera_names[a], t), model_));
-      }
-      episode->attention_frames.push_back(torch::stack(frames));
-    }
     episodes_.push_back(std::move(episode));
   }
+
+  // Every frame is decoded once here either way (the attention cameras' for the L_att cache);
+  // holding all cameras' decoded frames makes a batch a copy instead of one decode per sample.
+  const double frame_mb = 3.0 * model_.image_height_px * model_.image_width_px / (1 << 20);
+  const double needed_mb = frame_mb * static_cast<double>(num_ticks() * model_.camera_names.size());
+  const double budget_mb =
+      frame_cache_budget_mb >= 0 ? frame_cache_budget_mb : AvailableMemoryMb() / 2;
+  frames_cached_ = needed_mb <= budget_mb && budget_mb > 0;
+  if (frames_cached_) {
+    frame_cache_mb_ = needed_mb;
+    spdlog::info("holding {} camera(s) x {} frames decoded in RAM at {}x{} ({:.0f} MiB of a "
+                 "{:.0f} MiB budget)",
+                 model_.camera_names.size(), num_ticks(), model_.image_height_px,
+                 model_.image_width_px, needed_mb, budget_mb);
+  } else {
+    spdlog::warn("the decoded frames would take {:.0f} MiB, more than the {:.0f} MiB frame "
+                 "cache budget (--frame-cache-mb; default half the available memory): frames "
+                 "are read and decoded from the files for every sample",
+                 needed_mb, budget_mb);
+  }
+  ProgressBar progress("decode frames", static_cast<int64_t>(episodes_.size()));
+  for (size_t i = 0; i < episodes_.size(); ++i) {
+    Episode& e = *episodes_[i];
+    for (size_t c = 0; c < model_.camera_names.size(); ++c) {
+      const std::string& camera = model_.camera_names[c];
+      const int a = AttentionIndex(camera);
+      if (!frames_cached_ && a < 0) continue;
+      std::vector<torch::Tensor> frames;
+      for (int64_t t = 0; t < e.num_ticks; ++t) frames.push_back(ReadModelFrame(e, camera, t));
+      const torch::Tensor stacked = torch::stack(frames);
+      if (frames_cached_) e.frames.push_back(stacked);
+      if (a < 0) continue;
+      // In slices: resizing converts to float, 4x the bytes of the episode's frames.
+      std::vector<torch::Tensor> resized;
+      for (int64_t t = 0; t < e.num_ticks; t += kResizeSliceFrames) {
+        resized.push_back(ResizeForAttention(
+            stacked.slice(0, t, std::min(e.num_ticks, t + kResizeSliceFrames)), model_));
+      }
+      e.attention_frames.resize(model_.num_attention_cameras());
+      e.attention_frames[a] = torch::cat(resized);
+    }
+    progress.Update(static_cast<int64_t>(i + 1));
+  }
+  progress.Finish();
 
   std::vector<torch::Tensor> qpos, action;
   for (const auto& e : episodes_) {
@@ -128,6 +180,13 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
 }
 
 EpisodeDataset::~EpisodeDataset() = default;
+
+int EpisodeDataset::AttentionIndex(const std::string& camera) const {
+  for (int a = 0; a < model_.num_attention_cameras(); ++a) {
+    if (model_.attention_camera_names[a] == camera) return a;
+  }
+  return -1;
+}
 
 void EpisodeDataset::UseNormStats(const NormStats& stats) {
   for (const auto* v : {&stats.qpos_mean, &stats.qpos_std, &stats.action_mean, &stats.action_std}) {
@@ -184,7 +243,8 @@ TrainingBatch EpisodeDataset::MakeBatch(Split split, int batch_size, uint64_t sa
         *episodes_[pool[std::uniform_int_distribution<size_t>(0, pool.size() - 1)(rng)]];
     const int64_t t = std::uniform_int_distribution<int64_t>(0, e.num_ticks - 1)(rng);
     for (size_t c = 0; c < model_.camera_names.size(); ++c) {
-      images[c].push_back(ReadModelFrame(e, model_.camera_names[c], t));
+      images[c].push_back(frames_cached_ ? e.frames[c][t]
+                                         : ReadModelFrame(e, model_.camera_names[c], t));
     }
     qpos.push_back((e.qpos[t] - qpos_mean) / qpos_std);
     const int64_t start = e.sim ? t : std::max<int64_t>(0, t - 1);

@@ -42,7 +42,9 @@ enum class Split { kTrain, kValidation };
 ///   resolution and then to the attention resolution (the same functions as the model's own
 ///   path), kept as uint8 [ticks x 3 x h x w] per episode (120x160: 57.6 kB a frame), so the K
 ///   future frames of L_att cost a copy, not K decodes;
-/// - full-resolution frames of the sampled tick read on demand.
+/// - the frames of every camera at the model's resolution decoded once and held in RAM (uint8)
+///   when they fit `frame_cache_budget_mb`, so a batch is a copy; otherwise (the log says so)
+///   read and decoded from the files for each sample that needs them.
 /// Episodes are split into train / validation by a seeded shuffle (ACT: 80/20; at least one
 /// training episode; none for validation when there is a single episode).
 ///
@@ -51,8 +53,11 @@ enum class Split { kTrain, kValidation };
 /// Construction @throws DatasetError (or EpisodeFormatError from the reader).
 class EpisodeDataset {
  public:
+  /// `frame_cache_budget_mb` [MiB]: the most the decoded frame cache may take; negative: half
+  /// of the memory the system has available now (MemAvailable); 0: no cache.
   EpisodeDataset(const std::string& episode_dir, const ModelConfig& model,
-                 double validation_fraction, uint64_t split_seed);
+                 double validation_fraction, uint64_t split_seed,
+                 double frame_cache_budget_mb = -1);
   ~EpisodeDataset();
   EpisodeDataset(const EpisodeDataset&) = delete;
   EpisodeDataset& operator=(const EpisodeDataset&) = delete;
@@ -65,6 +70,9 @@ class EpisodeDataset {
   int64_t num_ticks() const;  ///< over all episodes
   /// (stored height, width) of the episodes' frames [px].
   std::pair<int, int> stored_image_size() const { return stored_size_; }
+  /// Whether every camera's frames are held decoded in RAM, and their size [MiB].
+  bool frames_cached() const { return frames_cached_; }
+  double frame_cache_mb() const { return frame_cache_mb_; }
 
   /// ACT's sampling: `batch_size` (episode, tick) pairs drawn uniformly from `split` by a
   /// generator seeded with `sample_seed`; the chunk starts at the tick (sim episodes) or one tick
@@ -74,6 +82,7 @@ class EpisodeDataset {
 
  private:
   struct Episode;
+  int AttentionIndex(const std::string& camera) const;  // -1: no attention module
   torch::Tensor ReadModelFrame(const Episode& episode, const std::string& camera,
                                int64_t tick) const;
 
@@ -82,6 +91,8 @@ class EpisodeDataset {
   std::vector<size_t> train_, validation_;
   NormStats stats_;
   std::pair<int, int> stored_size_{0, 0};
+  bool frames_cached_ = false;
+  double frame_cache_mb_ = 0;
   mutable std::mutex hdf5_mutex_;
 };
 

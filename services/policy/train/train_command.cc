@@ -53,6 +53,11 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   cmd->add_option("--device", c.device, "cpu | cuda | cuda:N");
   cmd->add_option("--threads", c.threads, "torch intra-op threads");
   cmd->add_option("--loader-threads", c.loader_threads, "background batch builders");
+  cmd->add_option("--frame-cache-mb", c.frame_cache_mb,
+                  "most the decoded frames held in RAM may take [MiB] (default: half the "
+                  "available memory; 0: decode from the files for every sample)");
+  cmd->add_option("--precision", flags->precision,
+                  "fp32 | bf16 | fp16 (CUDA): autocast of matrix products and convolutions");
   cmd->add_option("--validation-fraction", c.validation_fraction, "share of episodes held out");
   cmd->add_option("--validation-interval", c.validation_interval, "steps between validations");
   cmd->add_option("--checkpoint-interval", c.checkpoint_interval, "steps between checkpoints");
@@ -76,6 +81,7 @@ int RunTrainCommand(const TrainFlags& flags) {
     m = base;
   }
   m.variant = ParseVariant(flags.variant);
+  config.precision = ParsePrecision(flags.precision);
   m.camera_names = SplitList(flags.cameras);
   m.attention_camera_names = flags.attention_cameras.empty()
                                  ? DefaultAttentionCameras(m.camera_names)

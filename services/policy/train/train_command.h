@@ -16,6 +16,7 @@ struct TrainFlags {
   std::string attention_cameras;  ///< empty: DefaultAttentionCameras
   std::string image;              ///< "HxW" override; empty: as stored
   std::string model_config_json;  ///< a ModelConfig JSON file as the base of the model settings
+  std::string precision = "fp32";
   std::string log_level = "info";
 };
 CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags);

@@ -1,5 +1,6 @@
 #include "services/policy/train/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include "services/common/episode_io.h"
 #include "services/common/progress.h"
 #include "services/policy/model/checkpoint.h"
+#include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/train/episode_dataset.h"
 #include "services/policy/train/loss_curve.h"
@@ -42,8 +44,8 @@ std::string RunJson(const TrainConfig& c) {
   s << "{\"episode_dir\": \"" << c.episode_dir << "\", \"steps\": " << c.steps
     << ", \"batch_size\": " << c.batch_size << ", \"lr\": " << c.lr
     << ", \"backbone_lr\": " << c.backbone_lr << ", \"attention_lr\": " << c.attention_lr
-    << ", \"weight_decay\": " << c.weight_decay << ", \"resnet18_weights\": \""
-    << c.resnet18_weights << "\"}";
+    << ", \"weight_decay\": " << c.weight_decay << ", \"precision\": \"" << ToString(c.precision)
+    << "\", \"resnet18_weights\": \"" << c.resnet18_weights << "\"}";
   return s.str();
 }
 
@@ -94,11 +96,12 @@ void AppendRow(std::ofstream* csv, int64_t step, const char* split, const LossVa
 }
 
 LossValues Validate(MsactModel& model, const std::vector<TrainingBatch>& batches,
-                    const torch::Device& device) {
+                    const torch::Device& device, Precision precision) {
   LossValues mean;
   model->eval();
   {
     torch::NoGradGuard no_grad;
+    const AutocastScope autocast(precision, device);
     for (const auto& cpu_batch : batches) {
       const TrainingBatch batch = ToDevice(cpu_batch, device);
       const LossValues v = ToValues(model->ComputeLoss(model->Forward(batch.input), batch.targets));
@@ -179,7 +182,8 @@ TrainSummary Train(const TrainConfig& config) {
   spdlog::info("loading episodes from {} (caching {} attention camera(s) at {}x{})",
                config.episode_dir, model_config.num_attention_cameras(),
                model_config.attention_image_height_px, model_config.attention_image_width_px);
-  EpisodeDataset dataset(config.episode_dir, model_config, config.validation_fraction, seed);
+  EpisodeDataset dataset(config.episode_dir, model_config, config.validation_fraction, seed,
+                         config.frame_cache_mb);
   if (resumed) dataset.UseNormStats(resumed->stats);
   spdlog::info("{} training / {} validation episodes, {} ticks; variant {}, cameras {}, {}x{}",
                dataset.num_episodes(Split::kTrain), dataset.num_episodes(Split::kValidation),
@@ -217,11 +221,19 @@ TrainSummary Train(const TrainConfig& config) {
   };
   LossValues window;
   int64_t window_count = 0;
-  char suffix[160] = "";
+  double wait_s = 0;  // waiting for the prefetcher, over this call's steps
+  char suffix[200] = "";
   for (int64_t step = start_step; step < config.steps; ++step) {
-    const TrainingBatch batch = ToDevice(prefetcher.Next(), device);
+    const auto wait_start = std::chrono::steady_clock::now();
+    TrainingBatch cpu_batch = prefetcher.Next();
+    wait_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_start).count();
+    const TrainingBatch batch = ToDevice(cpu_batch, device);
     torch::manual_seed(StepSeed(seed ^ kTorchSeedSalt, step));
-    const LossValues v = TrainStep(model, *optimizer, batch.input, batch.targets);
+    LossValues v;
+    {
+      const AutocastScope autocast(config.precision, device);
+      v = TrainStep(model, *optimizer, batch.input, batch.targets);
+    }
     window.total += v.total;
     window.reconstruction += v.reconstruction;
     window.kl += v.kl;
@@ -235,13 +247,16 @@ TrainSummary Train(const TrainConfig& config) {
                             window.attention / n};
       AppendRow(&csv, done, "train", mean, elapsed_s());
       summary.final_train_loss = mean.total;
-      std::snprintf(suffix, sizeof(suffix), "loss %.4f (rec %.4f kl %.4f att %.4f)", mean.total,
-                    mean.reconstruction, mean.kl, mean.attention);
+      std::snprintf(suffix, sizeof(suffix),
+                    "loss %.4f (rec %.4f kl %.4f att %.4f) data wait %.1f%% peak %.1f GiB",
+                    mean.total, mean.reconstruction, mean.kl, mean.attention,
+                    100.0 * wait_s / std::max(elapsed_s(), 1e-9),
+                    PeakResidentMemoryMb() / 1024.0);
       window = LossValues();
       window_count = 0;
     }
     if (!validation.empty() && (done % config.validation_interval == 0 || done == config.steps)) {
-      const LossValues val = Validate(model, validation, device);
+      const LossValues val = Validate(model, validation, device, config.precision);
       AppendRow(&csv, done, "val", val, elapsed_s());
       summary.final_validation_loss = val.total;
       spdlog::info("step {}: validation total {:.4f} (rec {:.4f}, att {:.4f})", done, val.total,
@@ -256,11 +271,18 @@ TrainSummary Train(const TrainConfig& config) {
   }
   progress.Finish(suffix);
   summary.steps_done = state.step;
+  summary.steps_per_s = static_cast<double>(config.steps - start_step) / std::max(elapsed_s(), 1e-9);
+  summary.data_wait_fraction = wait_s / std::max(elapsed_s(), 1e-9);
+  summary.peak_resident_mb = PeakResidentMemoryMb();
   summary.final_checkpoint = (out_dir / "final").string();
   save(summary.final_checkpoint);
   PlotMetrics(csv_path, png_path);
   spdlog::info("done: {} steps, checkpoint {}, metrics {}, curve {}", summary.steps_done,
                summary.final_checkpoint, csv_path.string(), png_path.string());
+  spdlog::info("{:.3f} steps/s ({}), {:.1f}% of the time waiting for batches, peak resident "
+               "memory {:.0f} MiB",
+               summary.steps_per_s, ToString(config.precision),
+               100.0 * summary.data_wait_fraction, summary.peak_resident_mb);
   return summary;
 }
 

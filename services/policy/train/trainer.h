@@ -4,6 +4,7 @@
 #include <string>
 
 #include "services/policy/model/model_config.h"
+#include "services/policy/model/precision.h"
 
 namespace msact::policy {
 
@@ -26,6 +27,11 @@ struct TrainConfig {
   int threads = 2;             ///< torch intra-op threads
   int loader_threads = 2;      ///< background batch builders
   int prefetch_depth = 4;      ///< batches built ahead of the model
+  /// [MiB] most the decoded frames held in RAM may take; negative: half the available memory.
+  double frame_cache_mb = -1;
+  /// Autocast of the forward passes (training and validation); weights, optimizer and losses
+  /// stay float32. bf16 needs AVX-512 BF16 (or AMX) on a CPU to be faster.
+  Precision precision = Precision::kFloat32;
   double validation_fraction = 0.2;
   int64_t validation_interval = 1000;
   int validation_batches = 4;
@@ -44,6 +50,9 @@ struct TrainSummary {
   double final_train_loss = 0;        ///< mean total loss of the last log interval
   double final_validation_loss = -1;  ///< total (L_rec + L_att, z = 0) of the last validation
   std::string final_checkpoint;
+  double steps_per_s = 0;         ///< optimisation steps per second of this call's steps
+  double data_wait_fraction = 0;  ///< share of step time spent waiting for a batch
+  double peak_resident_mb = 0;    ///< [MiB] the process's peak resident memory (VmHWM)
 };
 
 /// Trains, writing to config.output_dir:
@@ -51,7 +60,8 @@ struct TrainSummary {
 ///   final/                 at the end (a training checkpoint; load it for serving too)
 ///   metrics.csv            step,split,total,reconstruction,kl,attention,elapsed_s
 ///   loss_curve.png         training and validation losses over steps (log scale)
-/// A progress bar with the loss and ETA goes to stderr; messages go to the spdlog logger.
+/// A progress bar with steps/s, ETA, the loss, the share of time spent waiting for batches and
+/// the process's peak memory goes to stderr; messages go to the spdlog logger.
 /// Validation runs in eval mode with z = 0 (the inference condition), on fixed batches of the
 /// validation episodes. Randomness of step s (batch sampling, dropout, CVAE noise) is derived
 /// from (seed, s), so a resumed run repeats an uninterrupted one step for step.

@@ -1,0 +1,41 @@
+#pragma once
+
+#include <string>
+
+#include <torch/torch.h>
+
+namespace msact::policy {
+
+/// Arithmetic of a model's matrix products and convolutions during a forward pass (training or
+/// inference). Weights, optimizer state, losses and every other operation stay float32:
+/// LibTorch's autocast casts the inputs of its lower-precision operations (linear, matmul, conv2d,
+/// bmm, ...) and nothing else.
+/// - kFloat32: no autocast (the default, bit-identical to a model without this setting).
+/// - kBfloat16: autocast to bfloat16 (CPUs with AVX-512 BF16 / AMX, and CUDA GPUs).
+/// - kFloat16: autocast to float16 (CUDA only).
+enum class Precision { kFloat32, kBfloat16, kFloat16 };
+
+/// "fp32", "bf16" or "fp16".
+std::string ToString(Precision precision);
+/// Inverse of ToString. @throws PolicyConfigError for any other name.
+Precision ParsePrecision(const std::string& name);
+
+/// Turns autocast on for `device`'s type at `precision` for the scope's lifetime and restores
+/// the previous state after (so scopes nest). kFloat32 does nothing. Autocast state is per thread:
+/// create the scope on the thread that runs the model.
+/// @throws PolicyConfigError for kFloat16 on a CPU.
+class AutocastScope {
+ public:
+  AutocastScope(Precision precision, const torch::Device& device);
+  ~AutocastScope();
+  AutocastScope(const AutocastScope&) = delete;
+  AutocastScope& operator=(const AutocastScope&) = delete;
+
+ private:
+  bool active_ = false;
+  bool cuda_ = false;
+  bool was_enabled_ = false;
+  at::ScalarType previous_dtype_ = at::kFloat;
+};
+
+}  // namespace msact::policy
