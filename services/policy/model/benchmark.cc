@@ -177,7 +177,9 @@ int RunTracking(const BenchOptions& options, std::ostream& out) {
   const Variant variant = options.variant == Variant::kAct ? Variant::kMsact : options.variant;
   const SyntheticSceneConfig scene;
   out << "tracking figure: " << ToString(variant) << ", synthetic scene " << scene.height_px << "x"
-      << scene.width_px << ", " << options.tracking_steps << " steps, batch 8\n";
+      << scene.width_px << ", " << options.tracking_steps << " steps, batch 8, "
+      << ToString(options.precision) << "\n";
+  const AutocastScope autocast(options.precision, torch::Device(options.device));
   struct Row {
     const char* label;
     double attention_loss_weight;
