@@ -25,19 +25,13 @@ TEST(HostMemoryTest, LargeBlocksComeFromTheHeapAndStayForReuse) {
   EXPECT_GE(mallinfo2().fordblks, kBytes) << "returned to the kernel instead of kept";
 }
 
-// The peak follows a block touched after the reset, and the reset brings it back down.
-TEST(HostMemoryTest, PeakResidentMemoryCoversWhatRanSinceTheReset) {
-  ASSERT_TRUE(ResetPeakResidentMemory());
-  const double before_mb = ResidentMemoryMb();
+// The peak covers a block larger than anything the process touched before.
+TEST(HostMemoryTest, PeakResidentMemoryCoversATouchedBlock) {
+  const double before_mb = PeakResidentMemoryMb();
   ASSERT_GT(before_mb, 0);
-  constexpr size_t kBytes = size_t{256} << 20;
-  {
-    std::vector<char> block(kBytes, 1);
-    EXPECT_GE(PeakResidentMemoryMb(), before_mb + 200);
-  }
-  malloc_trim(0);
-  ASSERT_TRUE(ResetPeakResidentMemory());
-  EXPECT_LT(PeakResidentMemoryMb(), before_mb + 100);
+  constexpr size_t kBytes = size_t{512} << 20;
+  const std::vector<char> block(kBytes, 1);
+  EXPECT_GE(PeakResidentMemoryMb(), before_mb + 300) << "block of " << block.size();
 }
 
 // The meter counts tensors alive, not what the heap keeps: a freed tensor leaves the count and

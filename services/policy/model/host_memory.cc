@@ -37,10 +37,6 @@ double ProcStatusMb(const std::string& field) {
   return 0;
 }
 
-}  // namespace
-
-namespace {
-
 std::atomic<int64_t> tensor_bytes{0};
 std::atomic<int64_t> tensor_peak_bytes{0};
 
@@ -124,14 +120,6 @@ double TensorMemoryMeter::CurrentMb() { return std::max<int64_t>(0, tensor_bytes
 double TensorMemoryMeter::PeakMb() { return std::max<int64_t>(0, tensor_peak_bytes) / kBytesPerMb; }
 void TensorMemoryMeter::ResetPeak() { tensor_peak_bytes = tensor_bytes.load(); }
 
-double ResidentMemoryMb() { return ProcStatusMb("VmRSS"); }
 double PeakResidentMemoryMb() { return ProcStatusMb("VmHWM"); }
-
-bool ResetPeakResidentMemory() {
-  std::ofstream clear_refs("/proc/self/clear_refs");
-  clear_refs << "5";
-  clear_refs.flush();
-  return static_cast<bool>(clear_refs);
-}
 
 }  // namespace msact::policy

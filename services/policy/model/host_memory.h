@@ -16,22 +16,10 @@ namespace msact::policy {
 /// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op.
 void KeepLargeHostBuffersForReuse();
 
-}  // namespace msact::policy
-
-namespace msact::policy {
-
-/// This process's resident memory now (VmRSS) and its peak since start or the last
-/// ResetPeakResidentMemory (VmHWM) [MiB], from /proc/self/status; 0 where that is unreadable.
-double ResidentMemoryMb();
+/// This process's peak resident memory since it started (VmHWM of /proc/self/status) [MiB];
+/// 0 where that is unreadable. With KeepLargeHostBuffersForReuse the heap keeps what it had,
+/// so this is what the process holds; for what one step needs use TensorMemoryMeter.
 double PeakResidentMemoryMb();
-/// Restarts the peak at the current resident size (writes "5" to /proc/self/clear_refs, Linux
-/// 4.0+), so that PeakResidentMemoryMb afterwards is the peak of what ran since. Returns false
-/// where the kernel refuses.
-bool ResetPeakResidentMemory();
-
-}  // namespace msact::policy
-
-namespace msact::policy {
 
 /// Counts the bytes of LibTorch's CPU tensors (every allocation through c10's CPU allocator):
 /// what a forward pass or training step needs, free of what the heap keeps for reuse (which

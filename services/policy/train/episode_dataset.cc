@@ -136,6 +136,7 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
   ProgressBar progress("decode frames", static_cast<int64_t>(episodes_.size()));
   for (size_t i = 0; i < episodes_.size(); ++i) {
     Episode& e = *episodes_[i];
+    e.attention_frames.resize(model_.num_attention_cameras());
     for (size_t c = 0; c < model_.camera_names.size(); ++c) {
       const std::string& camera = model_.camera_names[c];
       const int a = AttentionIndex(camera);
@@ -151,7 +152,6 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
         resized.push_back(ResizeForAttention(
             stacked.slice(0, t, std::min(e.num_ticks, t + kResizeSliceFrames)), model_));
       }
-      e.attention_frames.resize(model_.num_attention_cameras());
       e.attention_frames[a] = torch::cat(resized);
     }
     progress.Update(static_cast<int64_t>(i + 1));
