@@ -31,10 +31,32 @@ add_library(msact_common
   rate_loop.cc
   robot_spec.cc
   service_options.cc
-  shutdown.cc)
+  shutdown.cc
+  statistics.cc)
 target_include_directories(msact_common PUBLIC "${PROJECT_SOURCE_DIR}"
                                                "${CMAKE_CURRENT_BINARY_DIR}/generated")
 target_include_directories(msact_common SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(msact_common
   PUBLIC msact_lcmtypes spdlog::spdlog CLI11::CLI11 ${HDF5_C_LIBRARIES}
   PRIVATE nlohmann_json::nlohmann_json libjpeg-turbo::turbojpeg msact_project_options)
+
+# msact_plot: PNG line plots (loss curves, success-vs-step curves), kept apart so that the
+# services that draw nothing do not link OpenCV.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(msact_plot line_plot.cc)
+target_include_directories(msact_plot PUBLIC "${PROJECT_SOURCE_DIR}")
+target_include_directories(msact_plot SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(msact_plot
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs msact_project_options)
+
+# msact_build_info: BuildCommit(), regenerated at every build; only tools that record results
+# (msact-experiment) link it, so a commit does not relink every service.
+set(build_info_source "${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cc")
+add_custom_target(msact_build_info_source
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${build_info_source}
+          -P ${PROJECT_SOURCE_DIR}/cmake/BuildInfo.cmake
+  BYPRODUCTS ${build_info_source}
+  COMMENT "build commit")
+add_library(msact_build_info STATIC ${build_info_source})
+target_include_directories(msact_build_info PUBLIC "${PROJECT_SOURCE_DIR}")
+add_dependencies(msact_build_info msact_build_info_source)

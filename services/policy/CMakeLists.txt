@@ -32,15 +32,12 @@ set(MSACT_POLICY_HAS_TRAIN OFF)
 if(TARGET msact_common)
   set(MSACT_POLICY_HAS_TRAIN ON)
   add_library(msact_policy_train
-    train/loss_curve.cc
     train/episode_dataset.cc
     train/trainer.cc
     train/train_command.cc)
-  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
   target_link_libraries(msact_policy_train
     PUBLIC msact_policy_model msact_common CLI11::CLI11
-    PRIVATE opencv_core opencv_imgproc opencv_imgcodecs msact_project_options)
-  target_include_directories(msact_policy_train SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+    PRIVATE msact_plot msact_project_options)
 endif()
 
 add_executable(msact-policy main.cc)

@@ -2,20 +2,21 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 
 namespace msact::sim {
+namespace {
 
-Interval WilsonInterval(int64_t successes, int64_t trials, double z) {
-  if (trials <= 0) return {0, 1};
-  const double n = static_cast<double>(trials);
-  const double p = successes / n;
-  const double z2 = z * z;
-  const double denominator = 1 + z2 / n;
-  const double centre = (p + z2 / (2 * n)) / denominator;
-  const double half = z * std::sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / denominator;
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+nlohmann::json EpisodeJson(const EpisodeOutcome& e) {
+  return {{"seed", e.seed},
+          {"max_reward_stage", e.max_stage},
+          {"ticks", e.ticks},
+          {"answered_ticks", e.answered_ticks},
+          {"mean_response_ms", e.mean_response_ms}};
 }
+
+}  // namespace
 
 EvalReport Summarize(TaskId task, const std::vector<EpisodeOutcome>& episodes) {
   EvalReport report;
@@ -77,13 +78,26 @@ std::string ToJson(const EvalReport& report) {
                               {"wilson_99", {c.interval_99.lo, c.interval_99.hi}}});
   }
   for (const EpisodeOutcome& e : report.episodes) {
-    root["per_episode"].push_back({{"seed", e.seed},
-                                   {"max_reward_stage", e.max_stage},
-                                   {"ticks", e.ticks},
-                                   {"answered_ticks", e.answered_ticks},
-                                   {"mean_response_ms", e.mean_response_ms}});
+    root["per_episode"].push_back(EpisodeJson(e));
   }
   return root.dump(2);
+}
+
+std::string EpisodeToJson(const EpisodeOutcome& episode) { return EpisodeJson(episode).dump(2); }
+
+EpisodeOutcome EpisodeFromJson(const std::string& text) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    EpisodeOutcome e;
+    e.seed = j.at("seed").get<uint64_t>();
+    e.max_stage = j.at("max_reward_stage").get<int>();
+    e.ticks = j.at("ticks").get<int64_t>();
+    e.answered_ticks = j.at("answered_ticks").get<int64_t>();
+    e.mean_response_ms = j.at("mean_response_ms").get<double>();
+    return e;
+  } catch (const nlohmann::json::exception& error) {
+    throw std::runtime_error(std::string("episode result: ") + error.what());
+  }
 }
 
 }  // namespace msact::sim

@@ -4,19 +4,10 @@
 #include <string>
 #include <vector>
 
+#include "services/common/statistics.h"
 #include "services/sim/task_rules.h"
 
 namespace msact::sim {
-
-/// A binomial proportion's confidence interval [lo, hi] in 0..1.
-struct Interval {
-  double lo = 0;
-  double hi = 0;
-};
-
-/// The Wilson score interval for `successes` out of `trials` at normal quantile `z`
-/// (2.5758 for 99%, the paper's statistic). trials = 0 gives [0, 1].
-Interval WilsonInterval(int64_t successes, int64_t trials, double z = 2.5758293035489);
 
 /// The result of one evaluation episode.
 struct EpisodeOutcome {
@@ -50,5 +41,10 @@ EvalReport Summarize(TaskId task, const std::vector<EpisodeOutcome>& episodes);
 std::string FormatTable(const EvalReport& report);
 /// The report as JSON (columns, episodes, response time).
 std::string ToJson(const EvalReport& report);
+
+/// One episode's outcome as the JSON object ToJson lists under "per_episode", and back.
+/// EpisodeFromJson @throws std::runtime_error naming the missing or mistyped field.
+std::string EpisodeToJson(const EpisodeOutcome& episode);
+EpisodeOutcome EpisodeFromJson(const std::string& text);
 
 }  // namespace msact::sim

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -35,6 +37,7 @@ struct Flags {
   int episode_ticks = ScriptedTrajectory::kEpisodeTicks;
   std::string out_dir;
   std::string json_path;
+  std::string results_dir;
   double wait_for_policy_s = 120;
   int bench_seeds = 50;
   bool control_recorder = false;
@@ -106,11 +109,37 @@ int Eval(const Flags& f) {
   }
   std::vector<EpisodeOutcome> outcomes;
   ProgressBar progress("eval " + f.task, f.episodes, stderr, &DefaultClock(), 2.0);
+  if (!f.results_dir.empty()) std::filesystem::create_directories(f.results_dir);
   for (int i = 0; i < f.episodes && !ShutdownRequested(); ++i) {
-    outcomes.push_back(service.RunEpisode(f.seed + i, f.episode_ticks));
+    const uint64_t seed = f.seed + i;
+    const std::filesystem::path kept =
+        f.results_dir.empty() ? std::filesystem::path()
+                              : std::filesystem::path(f.results_dir) /
+                                    ("episode_" + std::to_string(seed) + ".json");
+    if (!kept.empty() && std::filesystem::exists(kept)) {
+      // An earlier run finished this episode: its result stands (seeded, so rerunning it
+      // would give the same episode).
+      std::ifstream in(kept);
+      outcomes.push_back(EpisodeFromJson(std::string(std::istreambuf_iterator<char>(in), {})));
+    } else {
+      outcomes.push_back(service.RunEpisode(seed, f.episode_ticks));
+      if (ShutdownRequested()) {  // cut short: not a result
+        outcomes.pop_back();
+        break;
+      }
+      if (!kept.empty()) {
+        const std::filesystem::path partial = kept.string() + ".partial";
+        std::ofstream(partial) << EpisodeToJson(outcomes.back()) << "\n";
+        std::filesystem::rename(partial, kept);
+      }
+    }
     progress.Update(i + 1, "last: stage " + std::to_string(outcomes.back().max_stage));
   }
   progress.Finish();
+  if (ShutdownRequested()) {
+    throw std::runtime_error("evaluation interrupted after " + std::to_string(outcomes.size()) +
+                             " episodes; no report written");
+  }
   const EvalReport report = Summarize(config.task, outcomes);
   std::printf("%s", FormatTable(report).c_str());
   if (!f.json_path.empty()) std::ofstream(f.json_path) << ToJson(report) << "\n";
@@ -161,6 +190,9 @@ int main(int argc, char** argv) {
   eval->add_option("--episodes", f.episodes)->capture_default_str();
   eval->add_option("--episode-ticks", f.episode_ticks)->capture_default_str();
   eval->add_option("--json", f.json_path, "also write the report as JSON");
+  eval->add_option("--results-dir", f.results_dir,
+                   "keep each episode's result here (episode_<seed>.json) as it finishes; "
+                   "episodes already there are not run again (resuming an evaluation)");
   eval->add_option("--wait-for-policy-s", f.wait_for_policy_s)->capture_default_str();
   eval->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms)->capture_default_str();
   CLI::App* teleop =

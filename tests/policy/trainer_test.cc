@@ -189,6 +189,11 @@ TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   ASSERT_EQ(a.size(), 6u);
   ASSERT_EQ(b.size(), 3u);
   for (size_t i = 0; i < b.size(); ++i) EXPECT_EQ(b[i], a[i + 3]) << "step " << i + 4;
+
+  // The seed alone fixes a run, initial weights included: the same again gives the same losses
+  // (LibTorch's own generator has moved on since the first run and differs between processes).
+  Train(SmallRun("again"));
+  EXPECT_EQ(TrainRows("again"), a);
 }
 
 // bf16 autocast trains the same model: finite losses, checkpoints in float32.

@@ -7,21 +7,6 @@
 namespace msact::sim {
 namespace {
 
-TEST(EvaluationTest, WilsonIntervalReproducesThePapersFigures) {
-  // The paper's Table "Inference latency and overall success rate", 400 trials each.
-  Interval dp = WilsonInterval(0, 400);
-  EXPECT_NEAR(100 * dp.lo, 0.00, 0.005);
-  EXPECT_NEAR(100 * dp.hi, 1.63, 0.005);
-  Interval act = WilsonInterval(93, 400);  // 23.25%
-  EXPECT_NEAR(100 * act.lo, 18.27, 0.005);
-  EXPECT_NEAR(100 * act.hi, 29.10, 0.005);
-  Interval smolvla = WilsonInterval(61, 400);  // 15.25%
-  EXPECT_NEAR(100 * smolvla.lo, 11.19, 0.005);
-  EXPECT_NEAR(100 * smolvla.hi, 20.44, 0.005);
-  EXPECT_DOUBLE_EQ(WilsonInterval(5, 5).hi, 1.0);
-  EXPECT_DOUBLE_EQ(WilsonInterval(0, 0).lo, 0.0);
-}
-
 TEST(EvaluationTest, SummaryCountsEpisodesPerPaperColumn) {
   std::vector<EpisodeOutcome> outcomes;
   for (int stage : {0, 1, 2, 4, 4, 3}) outcomes.push_back({0, stage, 400, 400, 12.5});

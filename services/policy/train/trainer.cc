@@ -16,7 +16,7 @@
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/train/episode_dataset.h"
-#include "services/policy/train/loss_curve.h"
+#include "services/common/line_plot.h"
 
 namespace msact::policy {
 namespace {
@@ -60,7 +60,7 @@ void PlotMetrics(const fs::path& csv, const fs::path& png) {
   std::ifstream in(csv);
   std::string line;
   std::getline(in, line);  // header
-  LossSeries train_total{"train total", {}, {}}, train_rec{"train L_rec", {}, {}},
+  LineSeries train_total{"train total", {}, {}}, train_rec{"train L_rec", {}, {}},
       train_att{"train L_att", {}, {}}, val_total{"val total", {}, {}};
   while (std::getline(in, line)) {
     std::stringstream fields(line);
@@ -74,18 +74,19 @@ void PlotMetrics(const fs::path& csv, const fs::path& png) {
     if (step.empty() || total.empty()) continue;
     const double s = std::stod(step);
     if (split == "train") {
-      train_total.steps.push_back(s);
-      train_total.values.push_back(std::stod(total));
-      train_rec.steps.push_back(s);
-      train_rec.values.push_back(std::stod(rec));
-      train_att.steps.push_back(s);
-      train_att.values.push_back(std::stod(att));
+      train_total.x.push_back(s);
+      train_total.y.push_back(std::stod(total));
+      train_rec.x.push_back(s);
+      train_rec.y.push_back(std::stod(rec));
+      train_att.x.push_back(s);
+      train_att.y.push_back(std::stod(att));
     } else {
-      val_total.steps.push_back(s);
-      val_total.values.push_back(std::stod(total));
+      val_total.x.push_back(s);
+      val_total.y.push_back(std::stod(total));
     }
   }
-  WriteLossCurvePng(png.string(), {train_total, train_rec, train_att, val_total});
+  WriteLinePlotPng(png.string(), {train_total, train_rec, train_att, val_total},
+                   {"training losses", "step", true, 0, 0, false});
 }
 
 void AppendRow(std::ofstream* csv, int64_t step, const char* split, const LossValues& v,
@@ -154,6 +155,9 @@ TrainSummary Train(const TrainConfig& config) {
   Validate(model_config);
   if (model_config.variant == Variant::kAct) model_config.attention_camera_names.clear();
 
+  // LibTorch seeds its default generator from the OS: without this a run's initial weights,
+  // and so its whole result, would differ from process to process.
+  torch::manual_seed(config.seed);
   MsactModel model = resumed ? resumed->model : MsactModel(model_config);
   if (!resumed) {
     if (config.resnet18_weights.empty()) {

@@ -1,0 +1,83 @@
+#include "services/experiment/child_process.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+namespace msact::experiment {
+
+ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::string& log_path,
+                           int stop_timeout_ms)
+    : stop_timeout_ms_(stop_timeout_ms) {
+  if (argv.empty()) throw std::runtime_error("no command to run");
+  if (access(argv[0].c_str(), X_OK) != 0) {
+    throw std::runtime_error("cannot run " + argv[0] + ": " + std::strerror(errno));
+  }
+  const int log = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log < 0) throw std::runtime_error("cannot open " + log_path + ": " + std::strerror(errno));
+  std::vector<char*> args;
+  for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
+  args.push_back(nullptr);
+  const pid_t parent = getpid();
+  pid_ = fork();
+  if (pid_ < 0) {
+    close(log);
+    throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  }
+  if (pid_ == 0) {
+    // Only async-signal-safe calls from here to exec.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(127);  // the runner died before the line above
+    const int null_in = open("/dev/null", O_RDONLY);
+    if (null_in >= 0) dup2(null_in, STDIN_FILENO);
+    dup2(log, STDOUT_FILENO);
+    dup2(log, STDERR_FILENO);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  close(log);
+}
+
+ChildProcess::~ChildProcess() {
+  if (pid_ > 0 && exit_code_ < 0) Stop();
+}
+
+bool ChildProcess::Running() {
+  if (exit_code_ >= 0) return false;
+  int status = 0;
+  const pid_t done = waitpid(pid_, &status, WNOHANG);
+  if (done == 0) return true;
+  if (done < 0) {
+    exit_code_ = 255;  // not our child any more: nothing to wait for
+    return false;
+  }
+  exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return false;
+}
+
+int ChildProcess::Wait() {
+  while (Running()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  return exit_code_;
+}
+
+int ChildProcess::Stop() {
+  if (!Running()) return exit_code_;
+  kill(pid_, SIGTERM);
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(stop_timeout_ms_);
+  while (Running() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (Running()) kill(pid_, SIGKILL);
+  return Wait();
+}
+
+}  // namespace msact::experiment

@@ -1,0 +1,37 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace msact::experiment {
+
+/// A program the experiment runs, with stdout and stderr appended to a log file. The child dies
+/// with this process (PR_SET_PDEATHSIG), so a runner killed with SIGKILL leaves no training or
+/// policy behind to collide with the next run. Terminates the child (SIGTERM, then SIGKILL after
+/// `stop_timeout_ms`) when destroyed while it runs. Not thread-safe.
+class ChildProcess {
+ public:
+  /// Starts argv[0] (a path) with the given arguments. @throws std::runtime_error when it cannot
+  /// be started (missing executable, unwritable log).
+  ChildProcess(const std::vector<std::string>& argv, const std::string& log_path,
+               int stop_timeout_ms = 10'000);
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  /// True while it runs; reaps it when it has exited.
+  bool Running();
+  /// Blocks until it exits (polling `Running`) and returns its exit code; a signal gives
+  /// 128 + the signal number, as a shell reports it.
+  int Wait();
+  /// SIGTERM, then SIGKILL after the stop timeout; returns the exit code.
+  int Stop();
+  int pid() const { return pid_; }
+
+ private:
+  int pid_ = -1;
+  int exit_code_ = -1;
+  int stop_timeout_ms_;
+};
+
+}  // namespace msact::experiment
