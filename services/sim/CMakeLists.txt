@@ -19,7 +19,8 @@ add_library(msact_sim
   scripted_recording.cc
   scripted_teleop.cc
   sim_service.cc
-  task_rules.cc)
+  task_rules.cc
+  visual_disturbance.cc)
 target_link_libraries(msact_sim
   PUBLIC msact_common ${MUJOCO_LIBRARY} ${EGL_LIBRARY}
   PRIVATE nlohmann_json::nlohmann_json msact_project_options)

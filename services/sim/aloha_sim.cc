@@ -53,9 +53,11 @@ MjModelPtr LoadModelXml(const std::string& xml) {
 }
 
 AlohaSim::AlohaSim(const SceneSource& source, TaskId task, const RobotConfig& robot)
-    : model_(source.file.empty() ? LoadModelXml(AlohaSceneXml(task, source.drive))
-                                 : LoadModelFile(source.file)),
+    : model_(source.file.empty()
+                 ? LoadModelXml(AlohaSceneXml(task, source.drive, DisturbanceXml(source.disturbance)))
+                 : LoadModelFile(source.file)),
       data_(mj_makeData(model_.get())),
+      disturbance_(source.disturbance, model_.get()),
       task_(task),
       robot_(robot) {
   const mjModel* m = model_.get();
@@ -136,7 +138,9 @@ void AlohaSim::Reset(uint64_t seed) {
   mj_resetData(m, d);
   seed_ = seed;
   ApplyStartPose();
-  SetObjectPoses(SampleObjectPoses(task_, seed));
+  const std::vector<ObjectPose> objects = SampleObjectPoses(task_, seed);
+  SetObjectPoses(objects);
+  disturbance_.Reset(seed, objects);
   mj_forward(m, d);
   // Hold the start pose: targets = the state the episode starts in.
   SetCommand(State().position.data());
@@ -190,6 +194,7 @@ void AlohaSim::CurrentMocapPose(int arm_index, double* position, double* quatern
 void AlohaSim::Step() {
   for (int i = 0; i < kPhysicsStepsPerTick; ++i) mj_step(model_.get(), data_.get());
   ++tick_;
+  disturbance_.Update(tick_, data_.get());
   UpdateReward();
 }
 

@@ -12,6 +12,7 @@
 #include "services/common/robot_spec.h"
 #include "services/sim/scene_xml.h"
 #include "services/sim/task_rules.h"
+#include "services/sim/visual_disturbance.h"
 
 namespace msact::sim {
 
@@ -26,6 +27,8 @@ class SceneError : public std::runtime_error {
 struct SceneSource {
   std::string file;  ///< empty: generate AlohaSceneXml(task, drive)
   ArmDrive drive = ArmDrive::kJointPosition;
+  /// What the cameras see besides the task (distractors and the occluder: built-in scene only).
+  Disturbance disturbance = Disturbance::kNone;
 };
 
 struct MjModelDeleter {
@@ -66,7 +69,8 @@ class AlohaSim {
   AlohaSim(const SceneSource& source, TaskId task, const RobotConfig& robot);
 
   /// Start pose (ACT's START_ARM_POSE), grippers at the start pose's opening, objects from
-  /// SampleObjectPoses(task, seed), time and tick reset to 0.
+  /// SampleObjectPoses(task, seed), the visual disturbance drawn from the seed, time and tick
+  /// reset to 0.
   void Reset(uint64_t seed);
   /// Sets the targets for the next ticks: 14 values in ACT's layout (arm joints [rad],
   /// grippers normalised). Clamped to the actuators' ranges by MuJoCo.
@@ -77,6 +81,8 @@ class AlohaSim {
   void CurrentMocapPose(int arm, double* position, double* quaternion) const;
   /// Advances one 50 Hz tick and updates the reward stage.
   void Step();
+
+  Disturbance disturbance() const { return disturbance_.disturbance(); }
 
   ArmState State() const;
   int reward_stage() const { return reward_stage_; }
@@ -113,6 +119,7 @@ class AlohaSim {
 
   MjModelPtr model_;
   MjDataPtr data_;
+  VisualDisturbance disturbance_;
   TaskId task_;
   RobotConfig robot_;
   std::array<ArmIndex, 2> arms_;

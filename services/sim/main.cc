@@ -33,6 +33,7 @@ struct Flags {
   int64_t lockstep_timeout_ms = 2000;
   uint64_t seed = 0;
   std::string command_source;
+  std::string disturbance = "none";
   int episodes = 1;
   int episode_ticks = ScriptedTrajectory::kEpisodeTicks;
   std::string out_dir;
@@ -60,6 +61,11 @@ SimServiceConfig ServiceConfig(const Flags& f) {
   c.lockstep_timeout_us = f.lockstep_timeout_ms * 1000;
   c.seed = f.seed;
   c.command_source = f.command_source;
+  try {
+    c.disturbance = ParseDisturbance(f.disturbance);
+  } catch (const std::invalid_argument& error) {
+    throw ConfigError(std::string("--disturbance: ") + error.what());
+  }
   return c;
 }
 
@@ -165,8 +171,15 @@ int main(int argc, char** argv) {
     cmd->add_flag("--jpeg", f.jpeg, "JPEG images instead of raw RGB");
     cmd->add_option("--seed", f.seed, "first episode seed")->capture_default_str();
   };
+  auto disturbance_flag = [&f](CLI::App* cmd) {
+    cmd->add_option("--disturbance", f.disturbance,
+                    "what the cameras see besides the task, drawn from each episode's seed: none, "
+                    "distractor, tint, low_light, occluder")
+        ->capture_default_str();
+  };
   CLI::App* run = app.add_subcommand("run", "publish CAMERA_*/ALOHA_STATE, obey ALOHA_COMMAND");
   scene_flags(run);
+  disturbance_flag(run);
   run->add_option("--scene", f.scene,
                   "MJCF file to run instead of the built-in scene "
                   "(e.g. ACT's bimanual_viperx_transfer_cube.xml)");
@@ -182,6 +195,7 @@ int main(int argc, char** argv) {
   record->add_option("--out", f.out_dir, "output directory")->required();
   CLI::App* eval = app.add_subcommand("eval", "evaluate the policy over LCM");
   scene_flags(eval);
+  disturbance_flag(eval);
   eval->add_option("--mode", f.eval_mode,
                    "lockstep (each tick waits for its answer) or realtime (50 Hz wall clock; "
                    "unanswered ticks hold the last command)")

@@ -136,7 +136,7 @@ const char* TaskName(TaskId task) {
   return task == TaskId::kTransferCube ? "transfer_cube" : "insertion";
 }
 
-std::string AlohaSceneXml(TaskId task, ArmDrive drive) {
+std::string AlohaSceneXml(TaskId task, ArmDrive drive, const std::string& extra_worldbody_xml) {
   const bool mocap = drive == ArmDrive::kMocapWeld;
   std::ostringstream x;
   x << R"(<mujoco model="msact_aloha_)" << TaskName(task) << R"(">
@@ -180,7 +180,7 @@ std::string AlohaSceneXml(TaskId task, ArmDrive drive) {
 <body mocap="true" name="mocap_right" pos="-0.095 0.50 0.425"/>
 )";
   }
-  x << TaskObjectsXml(task) << "</worldbody>\n";
+  x << TaskObjectsXml(task) << extra_worldbody_xml << "</worldbody>\n";
   if (mocap) {
     x << R"(<equality>
   <weld body1="mocap_left" body2="vx300s_left/gripper_link" solref="0.01 1" solimp=".25 .25 0.001"/>

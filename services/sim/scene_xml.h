@@ -20,8 +20,9 @@ enum class ArmDrive {
 /// capsules and boxes sized to the original meshes. Geom, joint and camera names are the
 /// original ones where the task logic needs them (`red_box`, `table`,
 /// `vx300s_left/10_left_gripper_finger`, ...), plus the rig's camera names `top`, `front`,
-/// `left_wrist`, `right_wrist`. Physics at 2 ms.
-std::string AlohaSceneXml(TaskId task, ArmDrive drive);
+/// `left_wrist`, `right_wrist`. Physics at 2 ms. `extra_worldbody_xml` is appended to the
+/// worldbody (a visual disturbance's bodies).
+std::string AlohaSceneXml(TaskId task, ArmDrive drive, const std::string& extra_worldbody_xml = "");
 
 /// "transfer_cube" / "insertion". @throws std::invalid_argument for an unknown name.
 TaskId ParseTaskId(const std::string& name);

@@ -46,8 +46,8 @@ SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot,
 void SimService::BuildSim(TaskId task) {
   // The renderer holds GL resources of the old model: release it first.
   renderer_.reset();
-  sim_ = std::make_unique<AlohaSim>(SceneSource{config_.scene_file, ArmDrive::kJointPosition}, task,
-                                    robot_);
+  sim_ = std::make_unique<AlohaSim>(
+      SceneSource{config_.scene_file, ArmDrive::kJointPosition, config_.disturbance}, task, robot_);
   camera_ids_.clear();
   camera_channels_.clear();
   for (const auto& name : config_.cameras) {

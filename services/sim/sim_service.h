@@ -40,6 +40,9 @@ struct SimServiceConfig {
   int64_t stale_command_us = 200'000;  ///< realtime: reject commands answering older observations
   uint64_t seed = 0;
   std::string command_source;  ///< accept ALOHA_COMMAND only from it; empty: any
+  /// What the cameras see besides the task, drawn per episode from its seed (evaluation
+  /// under the paper's visual disturbances).
+  Disturbance disturbance = Disturbance::kNone;
 };
 
 /// What one tick did.

@@ -6,6 +6,7 @@ msact_add_test(NAME sim_unit_test
     offscreen_renderer_test.cc
     scripted_demo_test.cc
     task_rules_test.cc
+    visual_disturbance_test.cc
   LIBS msact_sim)
 target_compile_definitions(sim_unit_test PRIVATE MSACT_ALOHA_REFERENCE_DIR="${aloha_reference}")
 
