@@ -132,6 +132,22 @@ std::string Validate(const action_chunk_t& msg) {
       .reason();
 }
 
+std::string Validate(const modality_attention_t& msg) {
+  Checker check;
+  check.Header(msg.utime, msg.seq)
+      .InRange(msg.num_modalities, 0, 16, "num_modalities")
+      .Length(msg.modality_names, msg.num_modalities, "modality_names")
+      .Length(msg.token_counts, msg.num_modalities, "token_counts")
+      .Length(msg.intensity, msg.num_modalities, "intensity");
+  if (!check.reason().empty()) return check.reason();
+  for (int m = 0; m < msg.num_modalities; ++m) {
+    check.Require(msg.token_counts[m] > 0, "token_counts must be positive")
+        .Require(std::isfinite(msg.intensity[m]) && msg.intensity[m] >= 0,
+                 "intensity must be finite and not negative");
+  }
+  return check.reason();
+}
+
 std::string Validate(const attention_points_t& msg) {
   Checker check;
   check.Header(msg.utime, msg.seq)

@@ -6,6 +6,7 @@
 #include "msact/arm_command_t.hpp"
 #include "msact/arm_state_t.hpp"
 #include "msact/attention_points_t.hpp"
+#include "msact/modality_attention_t.hpp"
 #include "msact/image_t.hpp"
 #include "msact/policy_status_t.hpp"
 #include "msact/recorder_control_t.hpp"
@@ -37,6 +38,7 @@ std::string Validate(const arm_state_t& msg);
 std::string Validate(const arm_command_t& msg);
 std::string Validate(const action_chunk_t& msg);
 std::string Validate(const attention_points_t& msg);
+std::string Validate(const modality_attention_t& msg);
 std::string Validate(const policy_status_t& msg);
 std::string Validate(const service_heartbeat_t& msg);
 std::string Validate(const recorder_control_t& msg);

@@ -74,8 +74,10 @@ int64_t CountFiles(const fs::path& dir, const std::regex& pattern) {
 const std::regex kEpisodeFile(R"(episode_\d+\.hdf5)");
 const std::regex kEpisodeResult(R"(episode_\d+\.json)");
 
-/// The last "done/total" of the training progress lines in a log (the trainer's bar).
-int64_t TrainingStepsInLog(const std::string& log_path) {
+/// The steps a training has reached by the last of its progress lines in a log. The trainer's
+/// bar counts the steps of its own call ("done/total"), which a resumed call starts short of
+/// `run_steps`, the run's total.
+int64_t TrainingStepsInLog(const std::string& log_path, int64_t run_steps) {
   std::ifstream in(log_path, std::ios::binary);
   if (!in) return 0;
   in.seekg(0, std::ios::end);
@@ -87,7 +89,7 @@ int64_t TrainingStepsInLog(const std::string& log_path) {
   int64_t steps = 0;
   for (auto it = std::sregex_iterator(tail.begin(), tail.end(), kBar); it != std::sregex_iterator();
        ++it) {
-    steps = std::stoll((*it)[1].str());
+    steps = run_steps - std::stoll((*it)[2].str()) + std::stoll((*it)[1].str());
   }
   return steps;
 }
@@ -115,7 +117,7 @@ int64_t UnitsDone(const Stage& stage, const Protocol& protocol) {
     case StageKind::kTraining: {
       const std::string newest = NewestCheckpoint(stage.dir);
       const int64_t saved = newest.empty() ? 0 : std::stoll(fs::path(newest).filename().string().substr(5));
-      return std::max(saved, TrainingStepsInLog(LogPath(protocol, stage)));
+      return std::max(saved, TrainingStepsInLog(LogPath(protocol, stage), stage.steps));
     }
     case StageKind::kEvaluation:
       return CountFiles(fs::path(stage.dir) / "episodes", kEpisodeResult);

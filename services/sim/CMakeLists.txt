@@ -11,6 +11,8 @@ find_path(EGL_INCLUDE_DIR EGL/egl.h REQUIRED)
 add_library(msact_sim
   aloha_sim.cc
   bench.cc
+  camera_projection.cc
+  episode_trace.cc
   evaluation.cc
   offscreen_renderer.cc
   scene_xml.cc

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <string>
 
 #include "services/common/lcm_node.h"
@@ -14,6 +15,7 @@
 #include "services/common/service_options.h"
 #include "services/common/shutdown.h"
 #include "services/sim/bench.h"
+#include "services/sim/episode_trace.h"
 #include "services/sim/scripted_recording.h"
 #include "services/sim/scripted_teleop.h"
 #include "services/sim/sim_service.h"
@@ -39,6 +41,7 @@ struct Flags {
   std::string out_dir;
   std::string json_path;
   std::string results_dir;
+  std::string trace_dir;
   double wait_for_policy_s = 120;
   int bench_seeds = 50;
   bool control_recorder = false;
@@ -113,6 +116,11 @@ int Eval(const Flags& f) {
   if (!service.WaitForResponder(static_cast<int64_t>(f.wait_for_policy_s * 1e6))) {
     throw std::runtime_error("no policy answered ALOHA_STATE on " + node.url());
   }
+  std::unique_ptr<EpisodeTracer> tracer;
+  if (!f.trace_dir.empty()) {
+    tracer = std::make_unique<EpisodeTracer>(&node, config.cameras.front());
+    service.set_tracer(tracer.get());
+  }
   std::vector<EpisodeOutcome> outcomes;
   ProgressBar progress("eval " + f.task, f.episodes, stderr, &DefaultClock(), 2.0);
   if (!f.results_dir.empty()) std::filesystem::create_directories(f.results_dir);
@@ -132,6 +140,10 @@ int Eval(const Flags& f) {
       if (ShutdownRequested()) {  // cut short: not a result
         outcomes.pop_back();
         break;
+      }
+      if (tracer) {
+        tracer->WriteEpisode(
+            (std::filesystem::path(f.trace_dir) / ("episode_" + std::to_string(seed))).string());
       }
       if (!kept.empty()) {
         const std::filesystem::path partial = kept.string() + ".partial";
@@ -207,6 +219,11 @@ int main(int argc, char** argv) {
   eval->add_option("--results-dir", f.results_dir,
                    "keep each episode's result here (episode_<seed>.json) as it finishes; "
                    "episodes already there are not run again (resuming an evaluation)");
+  eval->add_option("--trace-dir", f.trace_dir,
+                   "also record each episode for the attention analyses: per tick the stage, "
+                   "object and gripper pixels in the first camera, the policy's points and "
+                   "modality attention, and frames where stages are reached "
+                   "(<dir>/episode_<seed>/trace.json)");
   eval->add_option("--wait-for-policy-s", f.wait_for_policy_s)->capture_default_str();
   eval->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms)->capture_default_str();
   CLI::App* teleop =

@@ -148,6 +148,9 @@ void SimService::PublishObservation() {
     }
     image_msg_.size = static_cast<int32_t>(image_msg_.data.size());
     node_->Publish(camera_channels_[c], &image_msg_);
+    if (tracer_ != nullptr && config_.cameras[c] == tracer_->camera()) {
+      tracer_->OnObservation(*sim_, camera_ids_[c], capture_utime, frame_);
+    }
   }
   const ArmState state = sim_->State();
   state_msg_.utime = capture_utime;
@@ -254,6 +257,7 @@ bool SimService::WaitForResponder(int64_t timeout_us) {
 
 EpisodeOutcome SimService::RunEpisode(uint64_t seed, int ticks) {
   Reset(config_.task, seed);
+  if (tracer_ != nullptr) tracer_->BeginEpisode();
   EpisodeOutcome outcome;
   outcome.seed = seed;
   double response_sum_ms = 0;

@@ -16,6 +16,7 @@
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
 #include "services/sim/aloha_sim.h"
+#include "services/sim/episode_trace.h"
 #include "services/sim/evaluation.h"
 #include "services/sim/offscreen_renderer.h"
 
@@ -84,6 +85,10 @@ class SimService {
   /// One evaluation episode: Reset(seed), then `ticks` ticks in the current step mode.
   EpisodeOutcome RunEpisode(uint64_t seed, int ticks);
 
+  /// Records every episode's ticks for the attention analyses while set (borrowed; nullptr
+  /// stops recording). Its camera must be one of config.cameras.
+  void set_tracer(EpisodeTracer* tracer) { tracer_ = tracer; }
+
   StepMode mode() const { return mode_; }
   void set_mode(StepMode mode) { mode_ = mode; }
   const AlohaSim& sim() const { return *sim_; }
@@ -107,6 +112,7 @@ class SimService {
   Clock* clock_;
   std::unique_ptr<AlohaSim> sim_;
   std::unique_ptr<OffscreenRenderer> renderer_;
+  EpisodeTracer* tracer_ = nullptr;
   std::vector<int> camera_ids_;
   std::vector<std::string> camera_channels_;
   ImageCodec codec_;

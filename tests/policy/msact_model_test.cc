@@ -247,6 +247,43 @@ TEST_F(MsactModelTest, ActVariantHasNoAttentionLoss) {
   }
 }
 
+TEST_F(MsactModelTest, ModalityIntensityDividesTheDecodersAttentionAmongItsInputs) {
+  for (Variant variant : {Variant::kAct, Variant::kMsact}) {
+    for (int cameras : {1, 2}) {
+      SCOPED_TRACE(ToString(variant) + " with " + std::to_string(cameras) + " cameras");
+      const ModelConfig c = TinyConfig(variant, cameras);
+      MsactModel dut(c);
+      dut->train();
+      const TrainingTargets targets = RandomTargets(c, 0);
+      EXPECT_FALSE(dut->Forward(RandomInput(c), &targets).modality_intensity.defined());
+      dut->eval();
+      torch::NoGradGuard no_grad;
+      const ModelOutput out = dut->Forward(RandomInput(c));
+      const std::vector<std::string> names = ModalityNames(c);
+      ASSERT_EQ(out.modality_intensity.sizes(),
+                torch::IntArrayRef({kBatch, static_cast<int64_t>(names.size())}));
+      ASSERT_EQ(out.modality_token_counts.size(), names.size());
+      EXPECT_EQ(names.front(), "latent");
+      EXPECT_EQ(names.back(), "camera");
+      EXPECT_EQ(out.modality_token_counts[0], 1);
+      EXPECT_EQ(out.modality_token_counts[1], 1);
+      if (variant == Variant::kMsact) {
+        EXPECT_EQ(out.modality_token_counts[2], c.num_attention_cameras() * c.num_points);
+      }
+      // Each query's weights sum to 1 over all tokens: sum_m I_m |T_m| = 1 per sample.
+      for (int64_t i = 0; i < kBatch; ++i) {
+        double total = 0;
+        for (size_t m = 0; m < names.size(); ++m) {
+          const double intensity = out.modality_intensity[i][static_cast<int64_t>(m)].item<double>();
+          EXPECT_GE(intensity, 0);
+          total += intensity * static_cast<double>(out.modality_token_counts[m]);
+        }
+        EXPECT_NEAR(total, 1.0, 1e-4);
+      }
+    }
+  }
+}
+
 TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {
   const ModelConfig c = TinyConfig(Variant::kMsact, 1);
   MsactModel dut(c);

@@ -2,6 +2,7 @@ set(aloha_reference "${PROJECT_SOURCE_DIR}/../shared/assets/aloha/assets")
 msact_add_test(NAME sim_unit_test
   SOURCES
     aloha_sim_test.cc
+    camera_projection_test.cc
     evaluation_test.cc
     offscreen_renderer_test.cc
     scripted_demo_test.cc

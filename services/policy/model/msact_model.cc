@@ -143,14 +143,18 @@ class DecoderLayerImpl : public torch::nn::Module {
         norm3_(register_module("norm3", MakeNorm(c))),
         dropout_(register_module("dropout", torch::nn::Dropout(c.dropout))) {}
 
-  // tgt (K, B, D), memory (L, B, D), pos (L, 1, D), query_pos (K, 1, D).
+  // tgt (K, B, D), memory (L, B, D), pos (L, 1, D), query_pos (K, 1, D). With
+  // `cross_weights`, also returns the cross-attention weights averaged over heads (B, K, L).
   torch::Tensor forward(const torch::Tensor& tgt, const torch::Tensor& memory,
-                        const torch::Tensor& pos, const torch::Tensor& query_pos) {
+                        const torch::Tensor& pos, const torch::Tensor& query_pos,
+                        torch::Tensor* cross_weights = nullptr) {
     const torch::Tensor q = tgt + query_pos;
     torch::Tensor x = Norm(
         norm1_, tgt + dropout_(std::get<0>(self_attn_->forward(q, q, tgt, torch::Tensor(), false))));
-    x = Norm(norm2_, x + dropout_(std::get<0>(cross_attn_->forward(
-                             x + query_pos, memory + pos, memory, torch::Tensor(), false))));
+    auto [attended, weights] = cross_attn_->forward(x + query_pos, memory + pos, memory,
+                                                    torch::Tensor(), cross_weights != nullptr);
+    if (cross_weights != nullptr) *cross_weights = weights;
+    x = Norm(norm2_, x + dropout_(attended));
     return Norm(norm3_, x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
   }
 
@@ -548,8 +552,24 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
   }
   const torch::Tensor query_pos = query_embed_.unsqueeze(1);
   torch::Tensor hs = torch::zeros({c.chunk_size, b, d}, memory.options());
-  for (auto& layer : *decoder_layers_) {
-    hs = layer->as<DecoderLayerImpl>()->forward(hs, memory, pos, query_pos);
+  torch::Tensor cross_weights;  // of the last layer, at inference only (it costs a little)
+  for (size_t l = 0; l < decoder_layers_->size(); ++l) {
+    const bool last = l + 1 == decoder_layers_->size();
+    hs = decoder_layers_[l]->as<DecoderLayerImpl>()->forward(
+        hs, memory, pos, query_pos, last && !is_training() ? &cross_weights : nullptr);
+  }
+  if (cross_weights.defined()) {
+    // Token order: [latent, joints, points of every attention camera, camera features].
+    const torch::Tensor per_token = cross_weights.to(torch::kFloat32).mean(1);  // (B, L)
+    const std::vector<int64_t> counts = ModalityTokenCounts(c, fh * fw);
+    std::vector<torch::Tensor> intensity;
+    int64_t first = 0;
+    for (int64_t count : counts) {
+      intensity.push_back(per_token.narrow(1, first, count).sum(1) / static_cast<double>(count));
+      first += count;
+    }
+    out.modality_intensity = torch::stack(intensity, 1);
+    out.modality_token_counts = counts;
   }
   hs = Norm(decoder_norm_, hs).transpose(0, 1);  // (B, K, D), the last decoder layer's output
 
@@ -559,6 +579,18 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
         {b, c.chunk_size, c.num_points, 2}));
   }
   return out;
+}
+
+std::vector<std::string> ModalityNames(const ModelConfig& config) {
+  if (config.num_attention_cameras() == 0) return {"latent", "joints", "camera"};
+  return {"latent", "joints", "points", "camera"};
+}
+
+std::vector<int64_t> ModalityTokenCounts(const ModelConfig& config, int64_t feature_tokens) {
+  const int64_t cameras = static_cast<int64_t>(config.camera_names.size());
+  if (config.num_attention_cameras() == 0) return {1, 1, cameras * feature_tokens};
+  return {1, 1, int64_t{config.num_attention_cameras()} * config.num_points,
+          cameras * feature_tokens};
 }
 
 torch::Tensor MsactModelImpl::ExtractPoints(int attention_index, const torch::Tensor& frames) {

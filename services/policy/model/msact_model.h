@@ -109,12 +109,24 @@ struct TrainingTargets {
 /// Forward result. actions (B, K, J) normalised. Per attention camera: current_points (B, N, 2)
 /// extracted from the input frame, future_points (B, K, N, 2) predicted by the decoder, both
 /// (x, y) in [0, 1]. mu / logvar (B, latent_dim) only when the CVAE encoder ran (training).
+/// modality_intensity (B, M), in eval mode only: the last decoder layer's cross-attention
+/// weights, averaged over heads and the K queries, summed over each modality's encoder tokens
+/// and divided by their number (the paper's I_m), modalities as ModalityNames orders them.
 struct ModelOutput {
   torch::Tensor actions;
   std::vector<torch::Tensor> current_points;
   std::vector<torch::Tensor> future_points;
   torch::Tensor mu, logvar;
+  torch::Tensor modality_intensity;
+  std::vector<int64_t> modality_token_counts;  ///< |T_m| of each, with modality_intensity
 };
+
+/// The encoder's token groups, in token order: "latent", "joints", "points" (variants with
+/// attention points), "camera".
+std::vector<std::string> ModalityNames(const ModelConfig& config);
+/// The number of tokens of each group, for a backbone feature map of `feature_tokens` (h x w)
+/// per camera.
+std::vector<int64_t> ModalityTokenCounts(const ModelConfig& config, int64_t feature_tokens);
 
 /// Scalar loss tensors (each 0-dim): total = reconstruction + kl_weight * kl +
 /// attention_loss_weight * attention. attention is 0 for kAct.

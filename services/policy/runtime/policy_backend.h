@@ -16,6 +16,11 @@ struct InferenceResult {
   std::vector<double> actions;
   std::vector<std::vector<float>> current_points;  ///< per attention camera: N x 2
   std::vector<std::vector<float>> future_points;   ///< per attention camera: K x N x 2
+  /// The decoder's attention per input modality (ModelOutput::modality_intensity); empty when
+  /// the backend has none.
+  std::vector<std::string> modality_names;
+  std::vector<int> modality_token_counts;
+  std::vector<float> modality_intensity;
   double decode_ms = 0;
   double preprocess_ms = 0;
   double model_ms = 0;

@@ -151,6 +151,15 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
     result.future_points.emplace_back(future.data_ptr<float>(),
                                       future.data_ptr<float>() + future.numel());
   }
+  if (output.modality_intensity.defined()) {
+    const torch::Tensor intensity =
+        output.modality_intensity[0].to(torch::kCPU).to(torch::kFloat32).contiguous();
+    result.modality_names = ModalityNames(config);
+    result.modality_token_counts.assign(output.modality_token_counts.begin(),
+                                        output.modality_token_counts.end());
+    result.modality_intensity.assign(intensity.data_ptr<float>(),
+                                     intensity.data_ptr<float>() + intensity.numel());
+  }
   result.post_ms = MsSince(start);
   return result;
 }

@@ -8,6 +8,7 @@
 #include "msact/action_chunk_t.hpp"
 #include "msact/arm_command_t.hpp"
 #include "msact/attention_points_t.hpp"
+#include "msact/modality_attention_t.hpp"
 #include "msact/policy_status_t.hpp"
 #include "msact/sim_control_t.hpp"
 #include "services/common/rate_loop.h"
@@ -157,6 +158,17 @@ void PolicyService::PublishChunkAndAttention(const CompletedInference& done) {
                             r.actions.begin() + (i + 1) * r.num_joints);
   }
   node_->Publish("POLICY_CHUNK", &chunk);
+  if (!r.modality_intensity.empty()) {
+    modality_attention_t modality;
+    modality.utime = chunk.utime;
+    modality.observation_utime = done.observation_utime;
+    modality.observation_seq = done.observation_seq;
+    modality.num_modalities = static_cast<int32_t>(r.modality_intensity.size());
+    modality.modality_names = r.modality_names;
+    modality.token_counts = r.modality_token_counts;
+    modality.intensity = r.modality_intensity;
+    node_->Publish("POLICY_MODALITY_ATTENTION", &modality);
+  }
   const auto& attention = backend_->attention_camera_names();
   if (attention.empty()) return;
   attention_points_t points;
