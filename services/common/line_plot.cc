@@ -74,6 +74,14 @@ void WriteLinePlotPng(const std::string& path, const std::vector<LineSeries>& se
       }
       Text(&image, label, {4, y + 5});
     }
+    for (const auto& [x, label] : axes.x_marks) {
+      if (x < min_x || x > max_x) continue;
+      const int px = to_px(x, axes.log_y ? std::pow(10.0, min_y) : min_y).x;
+      for (int y = plot.y; y < plot.y + plot.height; y += 8) {
+        cv::line(image, {px, y}, {px, std::min(y + 4, plot.y + plot.height)}, cv::Scalar(120, 120, 120));
+      }
+      Text(&image, label, {px + 3, plot.y + plot.height - 6}, cv::Scalar(90, 90, 90), 0.4);
+    }
     char x_label[96];
     std::snprintf(x_label, sizeof(x_label), "%s %.0f .. %.0f", axes.x_label.c_str(), min_x, max_x);
     Text(&image, x_label, {plot.x, height_px - 8});

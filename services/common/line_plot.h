@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace msact {
@@ -22,6 +23,8 @@ struct PlotAxes {
   double y_min = 0;
   double y_max = 0;
   bool markers = false;  ///< a dot on every point (few points: success rates per checkpoint)
+  /// Vertical lines at these x, labelled (e.g. where an episode reaches a task stage).
+  std::vector<std::pair<double, std::string>> x_marks;
 };
 
 /// Draws the curves with a legend and writes a PNG (OpenCV). Series with no points are skipped;

@@ -3,8 +3,10 @@
 find_package(nlohmann_json REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(tomlplusplus REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(msact_experiment
+  attention_analysis.cc
   child_process.cc
   experiment_runner.cc
   protocol.cc
@@ -12,8 +14,9 @@ add_library(msact_experiment
   stage_plan.cc)
 target_link_libraries(msact_experiment
   PUBLIC msact_common
-  PRIVATE msact_plot msact_build_info nlohmann_json::nlohmann_json OpenSSL::Crypto
+  PRIVATE msact_plot msact_build_info opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json OpenSSL::Crypto
           tomlplusplus::tomlplusplus msact_project_options)
 
 add_executable(msact-experiment main.cc)
 target_link_libraries(msact-experiment PRIVATE msact_experiment msact_project_options)
+target_include_directories(msact_experiment SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

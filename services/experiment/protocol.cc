@@ -241,6 +241,7 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
     t.Read("threads", &e.threads);
     t.ReadIntegers("series_steps", &e.series_steps);
     t.Read("series_episodes", &e.series_episodes);
+    t.Read("analysis_episodes", &e.analysis_episodes);
     if (const toml::table* conditions = t.Subtable("conditions")) {
       Table c(*conditions, "evaluation.conditions", source_name);
       for (const auto& [key, node] : *conditions) {
@@ -248,6 +249,7 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
         c.Read(std::string(key.str()), &episodes);
         c.Check(episodes > 0, std::string(key.str()), "episodes must be positive");
         c.Check(key.str() != "clean", "clean", "is the evaluation itself (evaluation.episodes)");
+        c.Check(key.str() != "analysis", "analysis", "names the traced episodes (analysis_episodes)");
         e.conditions[std::string(key.str())] = episodes;
       }
     }
@@ -256,6 +258,8 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
     t.Check(e.mode == "lockstep" || e.mode == "realtime", "mode", "must be lockstep or realtime");
     t.Check(kPrecisions.count(e.precision) > 0, "precision", "must be fp32, bf16 or fp16");
     t.Check(e.series_episodes > 0, "series_episodes", "must be positive");
+    t.Check(e.analysis_episodes <= e.episodes, "analysis_episodes",
+            "traces the first clean episodes again: at most evaluation.episodes");
     t.RejectUnknownKeys();
   }
 
@@ -297,6 +301,9 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
         all += EvaluationIdentity(p, task, v, condition, episodes, -1) + "\n";
       }
       all += EvaluationIdentity(p, task, v, "clean", p.evaluation.episodes, -1) + "\n";
+      if (p.evaluation.analysis_episodes > 0) {
+        all += EvaluationIdentity(p, task, v, "analysis", p.evaluation.analysis_episodes, -1) + "\n";
+      }
       for (int64_t step : p.evaluation.series_steps) {
         all += EvaluationIdentity(p, task, v, "clean", p.evaluation.series_episodes, step) + "\n";
       }

@@ -71,6 +71,9 @@ struct EvaluationSettings {
   /// evaluated.
   std::vector<int64_t> series_steps;
   int series_episodes = 10;
+  /// Clean episodes per variant recorded for the attention analyses (msact-sim eval
+  /// --trace-dir: drift, modality intensity, the attention montage); 0: none.
+  int analysis_episodes = 0;
 };
 
 /// An experiment: which tasks, demonstrations, variants and evaluations, and where results go.

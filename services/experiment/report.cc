@@ -1,5 +1,6 @@
 #include "services/experiment/report.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -7,7 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "services/common/line_plot.h"
+#include "services/experiment/attention_analysis.h"
 #include "services/common/progress.h"
 #include "services/common/statistics.h"
 #include "services/experiment/experiment_runner.h"
@@ -74,6 +79,66 @@ LineSeries ValidationLoss(const std::string& run_dir, const std::string& name) {
     series.y.push_back(std::stod(total));
   }
   return series;
+}
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+/// trace.json of every traced episode of an analysis stage, in seed order.
+std::vector<fs::path> Traces(const std::string& stage_dir) {
+  std::vector<fs::path> traces;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(fs::path(stage_dir) / "traces", ec)) {
+    if (fs::exists(entry.path() / "trace.json")) traces.push_back(entry.path() / "trace.json");
+  }
+  std::sort(traces.begin(), traces.end());
+  return traces;
+}
+
+/// The frames of a traced episode with the points drawn on them (colour per point) and their
+/// predicted future trajectories, side by side: what the paper's attention figures show.
+bool WriteAttentionMontage(const fs::path& trace_path, const std::string& title,
+                           const fs::path& png) {
+  const json trace = json::parse(ReadText(trace_path));
+  static const cv::Scalar kColours[] = {{60, 60, 255},  {60, 220, 60}, {255, 140, 40},
+                                        {40, 220, 255}, {255, 60, 220}, {255, 255, 90}};  // BGR
+  constexpr int kScale = 3;
+  std::vector<cv::Mat> tiles;
+  for (const json& tick : trace["ticks"]) {
+    if (!tick.contains("frame") || !tick.contains("points_px")) continue;
+    cv::Mat frame = cv::imread((trace_path.parent_path() / tick["frame"].get<std::string>()).string());
+    if (frame.empty()) continue;
+    cv::resize(frame, frame, {}, kScale, kScale, cv::INTER_NEAREST);
+    const json& points = tick["points_px"];
+    for (size_t n = 0; n < points.size(); ++n) {
+      const cv::Scalar colour = kColours[n % 6];
+      if (tick.contains("future_px")) {
+        std::vector<cv::Point> path;
+        for (const json& step : tick["future_px"]) {
+          path.emplace_back(static_cast<int>((step[n][0].get<double>() + 0.5) * kScale),
+                            static_cast<int>((step[n][1].get<double>() + 0.5) * kScale));
+        }
+        cv::polylines(frame, path, false, colour, 1, cv::LINE_AA);
+      }
+      const cv::Point at(static_cast<int>((points[n][0].get<double>() + 0.5) * kScale),
+                         static_cast<int>((points[n][1].get<double>() + 0.5) * kScale));
+      cv::circle(frame, at, 6, colour, 2, cv::LINE_AA);
+    }
+    const std::string label =
+        "tick " + std::to_string(tick["tick"].get<int>()) + ", stage " + std::to_string(tick["stage"].get<int>());
+    cv::putText(frame, label, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1, cv::LINE_AA);
+    tiles.push_back(frame);
+    if (tiles.size() == 6) break;
+  }
+  if (tiles.empty()) return false;
+  cv::Mat montage;
+  cv::hconcat(tiles, montage);
+  cv::Mat canvas(montage.rows + 24, montage.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  montage.copyTo(canvas(cv::Rect(0, 24, montage.cols, montage.rows)));
+  cv::putText(canvas, title, {6, 17}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
+  return cv::imwrite(png.string(), canvas);
 }
 
 }  // namespace
@@ -169,6 +234,88 @@ void WriteReport(const Protocol& protocol) {
       }
     }
 
+    // Attention drift and modality intensity, from the traced clean episodes.
+    if (protocol.evaluation.analysis_episodes > 0) {
+      md << "\n### Attention drift and modality intensity (" << protocol.evaluation.analysis_episodes
+         << " traced clean episodes per variant)\n\n"
+         << "Drift, in pixels of the " << protocol.demonstrations.image
+         << " top image: jitter = mean |p_t - p_(t-1)| per point and tick; nearest = mean distance "
+            "from a point to the nearest task object or gripper (projected by the sim); on = share "
+            "of points within 5% of the image diagonal of one. Intensity I_m = sum of the last "
+            "decoder layer's cross-attention over modality m's tokens / their number, mean over "
+            "ticks.\n\n"
+         << "| variant | jitter [px] | nearest [px] | on | I latent | I joints | I points | I camera |\n"
+         << "|---|---|---|---|---|---|---|---|\n";
+      std::string pictures;
+      for (const VariantSpec& v : protocol.variants) {
+        const auto it = by_id.find("eval " + task + "/" + v.name + "/analysis");
+        if (it == by_id.end() || it->second->state != StageStatus::State::kComplete) {
+          md << "| " << v.name << " | not run | | | | | | |\n";
+          continue;
+        }
+        const std::vector<fs::path> traces = Traces(it->second->stage.dir);
+        std::vector<DriftFigures> drifts;
+        std::map<std::string, double> intensity;
+        for (const fs::path& trace : traces) {
+          const std::string text = ReadText(trace);
+          drifts.push_back(DriftOfTrace(text));
+          const IntensityFigures f = IntensityOfTrace(text);
+          for (size_t m = 0; m < f.modalities.size(); ++m) {
+            intensity[f.modalities[m]] += f.mean[m] / static_cast<double>(traces.size());
+          }
+        }
+        const DriftFigures drift = MeanDrift(drifts);
+        md << "| " << v.name << " | ";
+        if (drift.ticks > 0) {
+          md << Format("%.2f", drift.jitter_px) << " | " << Format("%.1f", drift.nearest_entity_px)
+             << " | " << Format("%.0f%%", 100 * drift.on_entity_fraction) << " |";
+          results["tasks"][task]["drift"][v.name] = {{"jitter_px", drift.jitter_px},
+                                                     {"nearest_entity_px", drift.nearest_entity_px},
+                                                     {"on_entity_fraction", drift.on_entity_fraction},
+                                                     {"ticks", drift.ticks}};
+        } else {
+          md << "no points | | |";
+        }
+        for (const char* m : {"latent", "joints", "points", "camera"}) {
+          md << " " << (intensity.count(m) ? Format("%.4f", intensity[m]) : "") << " |";
+          if (intensity.count(m)) results["tasks"][task]["intensity"][v.name][m] = intensity[m];
+        }
+        md << "\n";
+        if (traces.empty()) continue;
+        // The first traced episode's pictures: intensity over the episode, points on frames.
+        const IntensityFigures first = IntensityOfTrace(ReadText(traces.front()));
+        if (!first.ticks.empty()) {
+          std::vector<LineSeries> curves;
+          for (size_t m = 0; m < first.modalities.size(); ++m) {
+            LineSeries curve{first.modalities[m], {}, {}};
+            for (size_t t = 0; t < first.ticks.size(); ++t) {
+              curve.x.push_back(first.ticks[t]);
+              curve.y.push_back(first.per_tick[t][m]);
+            }
+            curves.push_back(curve);
+          }
+          PlotAxes axes{task + " / " + v.name + ": modality intensity over an episode", "tick", true,
+                        0, 0, false, {}};
+          for (size_t t = 1; t < first.stages.size(); ++t) {
+            if (first.stages[t] != first.stages[t - 1]) {
+              axes.x_marks.push_back({static_cast<double>(first.ticks[t]),
+                                      "stage " + std::to_string(first.stages[t])});
+            }
+          }
+          const std::string png = "intensity_" + task + "_" + v.name + ".png";
+          WriteLinePlotPng((out / png).string(), curves, axes);
+          pictures += "![" + v.name + " intensity](" + png + ") ";
+        }
+        const std::string montage = "attention_" + task + "_" + v.name + ".png";
+        if (WriteAttentionMontage(traces.front(), task + " / " + v.name +
+                                                      ": attention points and predicted trajectories",
+                                  out / montage)) {
+          pictures += "![" + v.name + " attention](" + montage + ") ";
+        }
+      }
+      if (!pictures.empty()) md << "\n" << pictures << "\n";
+    }
+
     // Success vs training step, and the validation loss, one curve per variant.
     std::vector<LineSeries> learning, losses;
     for (const VariantSpec& v : protocol.variants) {
@@ -193,9 +340,9 @@ void WriteReport(const Protocol& protocol) {
     const std::string learning_png = "learning_" + task + ".png";
     const std::string loss_png = "loss_" + task + ".png";
     WriteLinePlotPng((out / learning_png).string(), learning,
-                     {task + ": final-stage success vs training step", "step", false, 0, 1, true});
+                     {task + ": final-stage success vs training step", "step", false, 0, 1, true, {}});
     WriteLinePlotPng((out / loss_png).string(), losses,
-                     {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false});
+                     {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false, {}});
     md << "\n### Learning\n\n![success vs step](" << learning_png << ") ![validation loss]("
        << loss_png << ")\n";
   }

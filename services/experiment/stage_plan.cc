@@ -87,6 +87,9 @@ std::vector<Stage> PlanStages(const Protocol& p) {
       train.identity_hash = Sha256Hex(TrainingIdentity(p, task, v));
       stages.push_back(train);
       stages.push_back(evaluation(v, "clean", p.evaluation.episodes, -1));
+      if (p.evaluation.analysis_episodes > 0) {
+        stages.push_back(evaluation(v, "analysis", p.evaluation.analysis_episodes, -1));
+      }
     }
     for (const VariantSpec& v : p.variants) {
       for (const std::string& condition : v.conditions) {
@@ -167,7 +170,11 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
                                        "--episode-ticks", std::to_string(e.episode_ticks),
                                        "--results-dir", (fs::path(stage.dir) / "episodes").string(),
                                        "--json", (fs::path(stage.dir) / "summary.json").string()};
-      if (stage.condition != "clean") argv.insert(argv.end(), {"--disturbance", stage.condition});
+      if (stage.condition == "analysis") {
+        argv.insert(argv.end(), {"--trace-dir", (fs::path(stage.dir) / "traces").string()});
+      } else if (stage.condition != "clean") {
+        argv.insert(argv.end(), {"--disturbance", stage.condition});
+      }
       return argv;
     }
   }

@@ -24,7 +24,9 @@ struct Stage {
   std::string id;  ///< e.g. "train transfer_cube/msact", "eval transfer_cube/act/distractor"
   std::string task;
   std::string variant;    ///< empty for demonstrations
-  std::string condition;  ///< evaluation: "clean" or a disturbance
+  /// Evaluation: "clean", a disturbance, or "analysis" (clean episodes traced for the attention
+  /// analyses into <dir>/traces/).
+  std::string condition;
   int64_t checkpoint_step = -1;  ///< evaluation of checkpoints/step_N; -1: the final model
   int episodes = 0;              ///< demonstrations or evaluation episodes
   int64_t steps = 0;             ///< training steps
@@ -36,12 +38,14 @@ struct Stage {
 
 /// Every stage of the protocol, in the order they run: per task the demonstrations, then per
 /// variant its training followed by its clean evaluation (so each variant's headline result
-/// comes as early as possible), then the disturbance evaluations, then the checkpoint series.
+/// comes as early as possible) and its traced analysis episodes, then the disturbance
+/// evaluations, then the checkpoint series.
 /// Layout under output_dir:
 ///   demos/<task>/                       episode_*.hdf5
 ///   train/<task>/<variant>/             the training run (checkpoints/, final/, metrics.csv)
 ///   eval/<task>/<variant>/<condition>/  episodes/episode_<seed>.json, summary.json
 ///   eval/<task>/<variant>/step_<N>/     the same for checkpoints/step_N
+///   eval/<task>/<variant>/analysis/     the same, plus traces/episode_<seed>/
 std::vector<Stage> PlanStages(const Protocol& protocol);
 
 /// Executables and shared settings the commands need.

@@ -47,6 +47,7 @@ episode_ticks = 60
 threads = 1
 series_steps = [20]
 series_episodes = 1
+analysis_episodes = 1
 )";
 }
 
@@ -114,12 +115,22 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
   const fs::path out = straight / "out";
   for (const char* made : {"report.md", "results.json", "learning_transfer_cube.png",
                            "loss_transfer_cube.png", "demos/transfer_cube/episode_1.hdf5",
-                           "train/transfer_cube/msact/final/config.json"}) {
+                           "train/transfer_cube/msact/final/config.json",
+                           "eval/transfer_cube/msact/analysis/traces/episode_1000/trace.json",
+                           "eval/transfer_cube/msact/analysis/traces/episode_1000/frame_0.ppm",
+                           "attention_transfer_cube_msact.png",
+                           "intensity_transfer_cube_msact.png", "intensity_transfer_cube_act.png"}) {
     EXPECT_TRUE(fs::exists(out / made)) << made;
   }
   const std::string report = Read(out / "report.md");
   EXPECT_NE(report.find("| msact | "), std::string::npos) << report;
   EXPECT_NE(report.find("| train transfer_cube/msact | complete | 60/60"), std::string::npos);
+  // Traced episodes give drift figures for msact (points) and intensities for both.
+  const auto results = nlohmann::json::parse(Read(out / "results.json"));
+  EXPECT_GT(results["tasks"]["transfer_cube"]["drift"]["msact"]["ticks"].get<int>(), 40);
+  EXPECT_FALSE(results["tasks"]["transfer_cube"]["drift"].contains("act"));
+  EXPECT_GT(results["tasks"]["transfer_cube"]["intensity"]["act"]["camera"].get<double>(), 0);
+  EXPECT_GT(results["tasks"]["transfer_cube"]["intensity"]["msact"]["points"].get<double>(), 0);
 
   // Killed mid-training (after a checkpoint), then mid-evaluation (after an episode).
   KillWhenExists(Start(resumed),

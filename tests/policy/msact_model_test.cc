@@ -284,6 +284,19 @@ TEST_F(MsactModelTest, ModalityIntensityDividesTheDecodersAttentionAmongItsInput
   }
 }
 
+TEST_F(MsactModelTest, WithoutAttentionLossTheFutureFramesAreNotUsed) {
+  ModelConfig c = TinyConfig(Variant::kMsact, 1);
+  c.attention_loss_weight = 0;
+  MsactModel dut(c);
+  dut->train();
+  TrainingTargets targets = RandomTargets(c, 0);
+  targets.future_frames.clear();  // would be rejected if they were read
+  const ModelOutput out = dut->Forward(RandomInput(c), &targets);
+  const LossTerms loss = dut->ComputeLoss(out, targets);
+  EXPECT_EQ(loss.attention.item<float>(), 0.0f);
+  EXPECT_GT(loss.total.item<float>(), 0.0f);
+}
+
 TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {
   const ModelConfig c = TinyConfig(Variant::kMsact, 1);
   MsactModel dut(c);

@@ -72,7 +72,9 @@ struct ModelConfig {
   double softmax_temperature = 0.001;  ///< T of the spatial softmax
 
   double kl_weight = 10.0;             ///< beta
-  double attention_loss_weight = 1.0;  ///< weight of L_att (0 trains "without L_att")
+  /// Weight of L_att. 0 trains "without L_att": the future frames' points are then not
+  /// computed (and L_att is reported as 0).
+  double attention_loss_weight = 1.0;
   /// Whether the points the (weight-shared) MSA extracts from the ground-truth future frames are
   /// a stop-gradient target. The paper leaves this open. false (default): L_att also trains the
   /// MSA through the targets, pulling it towards points whose motion the decoder can predict

@@ -613,7 +613,9 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
           ? (-0.5 * (1 + output.logvar - output.mu.pow(2) - output.logvar.exp())).sum(1).mean()
           : torch::zeros({}, valid.options());
   loss.attention = torch::zeros({}, valid.options());
-  if (c.num_attention_cameras() > 0) {
+  // Without L_att (weight 0) the points of the K future frames are not extracted at all: they
+  // are most of a step's cost and would only be multiplied by 0.
+  if (c.num_attention_cameras() > 0 && c.attention_loss_weight > 0) {
     Check(static_cast<int>(targets.future_frames.size()) == c.num_attention_cameras(),
           "expected future frames for " + std::to_string(c.num_attention_cameras()) +
               " attention cameras");

@@ -86,7 +86,7 @@ void PlotMetrics(const fs::path& csv, const fs::path& png) {
     }
   }
   WriteLinePlotPng(png.string(), {train_total, train_rec, train_att, val_total},
-                   {"training losses", "step", true, 0, 0, false});
+                   {"training losses", "step", true, 0, 0, false, {}});
 }
 
 void AppendRow(std::ofstream* csv, int64_t step, const char* split, const LossValues& v,
