@@ -66,15 +66,26 @@ int main(int argc, char** argv) {
     cmd->add_option("--bin-dir", bin_dir, "where msact-sim and msact-policy are")
         ->capture_default_str();
   };
+  std::string resnet18_weights;
+  auto with_weights = [&](CLI::App* cmd) {
+    cmd->add_option("--resnet18-weights", resnet18_weights,
+                    "torchvision resnet18-*.pth (ImageNet): every variant's backbone starts from "
+                    "it instead of random weights (no such file ships with Debian)")
+        ->check(CLI::ExistingFile);
+  };
   CLI::App* run = app.add_subcommand(
       "run", "run every stage not complete yet, resuming the started ones, then the report");
   with_protocol(run);
+  with_weights(run);
   CLI::App* status = app.add_subcommand("status", "print each stage's state");
   with_protocol(status);
+  with_weights(status);
   CLI::App* report = app.add_subcommand("report", "write report.md, results.json and plots now");
   with_protocol(report);
+  with_weights(report);
   CLI::App* plan = app.add_subcommand("plan", "print every stage's commands, run nothing");
   with_protocol(plan);
+  with_weights(plan);
   std::string adopt_id;
   bool adopt_complete = false;
   CLI::App* adopt = app.add_subcommand(
@@ -89,7 +100,8 @@ int main(int argc, char** argv) {
 
   return msact::RunMain("msact-experiment", [&] {
     msact::SetupLogging("msact-experiment", log_level);
-    const Protocol protocol = LoadProtocol(protocol_path);
+    Protocol protocol = LoadProtocol(protocol_path);
+    if (!resnet18_weights.empty()) UsePretrainedBackbone(&protocol, resnet18_weights);
     const CommandContext context{bin_dir, protocol.lcm_url};
     if (*status) return PrintStatus(protocol);
     if (*plan) return PrintPlan(protocol, context);

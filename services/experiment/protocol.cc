@@ -293,6 +293,11 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
   }
   top.RejectUnknownKeys();
 
+  p.hash = ProtocolHash(p);
+  return p;
+}
+
+std::string ProtocolHash(const Protocol& p) {
   std::string all;
   for (const std::string& task : p.tasks) {
     for (const VariantSpec& v : p.variants) {
@@ -309,8 +314,14 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
       }
     }
   }
-  p.hash = Sha256Hex(all);
-  return p;
+  return Sha256Hex(all);
+}
+
+void UsePretrainedBackbone(Protocol* protocol, const std::string& resnet18_weights) {
+  for (VariantSpec& v : protocol->variants) {
+    v.training.resnet18_weights = fs::absolute(resnet18_weights).lexically_normal().string();
+  }
+  protocol->hash = ProtocolHash(*protocol);
 }
 
 std::string DemonstrationsIdentity(const Protocol& p, const std::string& task) {

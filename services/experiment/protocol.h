@@ -111,6 +111,13 @@ std::string EvaluationIdentity(const Protocol& protocol, const std::string& task
                                const VariantSpec& variant, const std::string& condition,
                                int episodes, int64_t checkpoint_step);
 
+/// Protocol::hash of a protocol (after changing one in code).
+std::string ProtocolHash(const Protocol& protocol);
+
+/// Starts every variant's backbone from torchvision's ImageNet ResNet18 file (the paper's
+/// setting; results then go to stages of their own, as the identity changes).
+void UsePretrainedBackbone(Protocol* protocol, const std::string& resnet18_weights);
+
 /// Lower-case hex SHA-256 of `data`.
 std::string Sha256Hex(const std::string& data);
 

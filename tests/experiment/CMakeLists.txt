@@ -1,4 +1,5 @@
-msact_add_test(NAME experiment_unit_test SOURCES attention_analysis_test.cc protocol_test.cc
+msact_add_test(NAME experiment_unit_test
+               SOURCES attention_analysis_test.cc child_process_test.cc protocol_test.cc
                LIBS msact_experiment)
 target_include_directories(experiment_unit_test PRIVATE "${PROJECT_SOURCE_DIR}")
 

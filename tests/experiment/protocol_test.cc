@@ -100,6 +100,10 @@ TEST_F(ProtocolTest, HashChangesWithWhatResultsDependOnOnly) {
   EXPECT_NE(with("tint = 2", "tint = 3"), hash);
   EXPECT_EQ(with("output_dir = \"out\"", "output_dir = \"elsewhere\""), hash);
   EXPECT_EQ(with("threads = 2", "threads = 1"), hash);
+  Protocol pretrained = Parse(text);
+  UsePretrainedBackbone(&pretrained, (dir_.path() / "model.json").string());
+  EXPECT_NE(pretrained.hash, hash);
+  EXPECT_EQ(pretrained.variants[1].training.resnet18_weights, (dir_.path() / "model.json").string());
   // The model file counts by its contents.
   std::ofstream(dir_.path() / "model.json") << R"({"hidden_dim": 64})";
   EXPECT_NE(Parse(text).hash, hash);
