@@ -29,6 +29,8 @@ using nlohmann::json;
 constexpr char kRecordFile[] = "stage.json";
 constexpr double kProgressIntervalS = 10;
 constexpr double kLockWaitS = 30;
+/// Starts every call's lines in a stage log.
+constexpr char kCallMarker[] = "== msact-experiment: ";
 
 double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -74,6 +76,12 @@ int64_t CountFiles(const fs::path& dir, const std::regex& pattern) {
 const std::regex kEpisodeFile(R"(episode_\d+\.hdf5)");
 const std::regex kEpisodeResult(R"(episode_\d+\.json)");
 
+/// The step of a checkpoints/step_N directory; 0 for none ("").
+int64_t CheckpointStep(const std::string& checkpoint_dir) {
+  return checkpoint_dir.empty() ? 0
+                                : std::stoll(fs::path(checkpoint_dir).filename().string().substr(5));
+}
+
 /// The steps a training has reached by the last of its progress lines in a log. The trainer's
 /// bar counts the steps of its own call ("done/total"), which a resumed call starts short of
 /// `run_steps`, the run's total.
@@ -87,7 +95,10 @@ int64_t TrainingStepsInLog(const std::string& log_path, int64_t run_steps) {
   const std::string tail(std::istreambuf_iterator<char>(in), {});
   static const std::regex kBar(R"(train \w+ \[[#.]*\] (\d+)/(\d+))");
   int64_t steps = 0;
-  for (auto it = std::sregex_iterator(tail.begin(), tail.end(), kBar); it != std::sregex_iterator();
+  // Only the lines of the newest call count: an earlier, killed call's bar ran further.
+  const size_t call_start = tail.rfind(kCallMarker);
+  const auto from_it = call_start == std::string::npos ? tail.begin() : tail.begin() + call_start;
+  for (auto it = std::sregex_iterator(from_it, tail.end(), kBar); it != std::sregex_iterator();
        ++it) {
     steps = run_steps - std::stoll((*it)[2].str()) + std::stoll((*it)[1].str());
   }
@@ -116,7 +127,7 @@ int64_t UnitsDone(const Stage& stage, const Protocol& protocol) {
       return CountFiles(stage.dir, kEpisodeFile);
     case StageKind::kTraining: {
       const std::string newest = NewestCheckpoint(stage.dir);
-      const int64_t saved = newest.empty() ? 0 : std::stoll(fs::path(newest).filename().string().substr(5));
+      const int64_t saved = CheckpointStep(newest);
       return std::max(saved, TrainingStepsInLog(LogPath(protocol, stage), stage.steps));
     }
     case StageKind::kEvaluation:
@@ -316,7 +327,12 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
                                ", does not exist (the training kept no checkpoint at that step?)");
     }
   }
-  const int64_t done_at_start = UnitsDone(stage, protocol_);
+  const int64_t done_at_start =
+      stage.kind == StageKind::kTraining
+          ? CheckpointStep(resume)
+          : UnitsDone(stage, protocol_);
+  std::ofstream(log, std::ios::app) << "\n" << kCallMarker << stage.id << " from " << done_at_start
+                                    << ", build " << BuildCommit() << "\n";
   std::fprintf(progress_, "experiment %s: stage %zu/%zu %s%s\n", protocol_.name.c_str(),
                stage_index_ + 1, stages_.size(), stage.id.c_str(),
                resume.empty() ? (done_at_start > 0 ? " (continuing)" : "")
