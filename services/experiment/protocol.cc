@@ -3,6 +3,8 @@
 #include <openssl/evp.h>
 #include <toml++/toml.h>
 
+#include "services/common/image_size.h"
+
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -118,9 +120,13 @@ class Table {
 };
 
 bool ValidImage(const std::string& text) {
-  int h = 0, w = 0;
-  char extra = 0;
-  return std::sscanf(text.c_str(), "%dx%d%c", &h, &w, &extra) == 2 && h > 0 && w > 0;
+  int height = 0, width = 0;
+  try {
+    ParseImageSize(text, &height, &width);
+    return true;
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
 }
 
 void ReadTraining(Table* t, TrainingSettings* s) {

@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "services/common/image_size.h"
 #include "services/policy/model/benchmark.h"
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/model_config.h"
@@ -25,15 +26,12 @@
 namespace msact::policy {
 namespace {
 
-// "HxW" -> height, width [px].
-void ParseImageSize(const std::string& text, int* height_px, int* width_px) {
-  const size_t x = text.find('x');
+// --image "HxW" -> height, width [px].
+void ParseImageFlag(const std::string& text, int* height_px, int* width_px) {
   try {
-    if (x == std::string::npos) throw std::invalid_argument(text);
-    *height_px = std::stoi(text.substr(0, x));
-    *width_px = std::stoi(text.substr(x + 1));
-  } catch (const std::exception&) {
-    throw PolicyConfigError("image size '" + text + "' is not HxW (e.g. 480x640)");
+    ParseImageSize(text, height_px, width_px);
+  } catch (const std::invalid_argument& error) {
+    throw PolicyConfigError(error.what());
   }
 }
 
@@ -100,7 +98,7 @@ int DoMain(int argc, char** argv) {
   try {
     if (bench_cmd->parsed()) {
       bench.options.variant = ParseVariant(bench.variant);
-      ParseImageSize(bench.image, &bench.options.image_height_px, &bench.options.image_width_px);
+      ParseImageFlag(bench.image, &bench.options.image_height_px, &bench.options.image_width_px);
       bench.options.precision = ParsePrecision(bench.precision);
 #ifdef MSACT_POLICY_HAS_TRAIN
       std::unique_ptr<EpisodeDataset> dataset;

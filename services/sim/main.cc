@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 #include "services/common/progress.h"
@@ -47,9 +48,12 @@ struct Flags {
   bool control_recorder = false;
 };
 
-void ParseImageSize(const std::string& text, int* height, int* width) {
-  if (std::sscanf(text.c_str(), "%dx%d", height, width) != 2 || *height <= 0 || *width <= 0) {
-    throw ConfigError("--image must be HEIGHTxWIDTH, e.g. 480x640");
+/// --image as the sim's config takes it.
+void ParseImageFlag(const std::string& text, int* height, int* width) {
+  try {
+    ParseImageSize(text, height, width);
+  } catch (const std::invalid_argument& error) {
+    throw ConfigError(std::string("--image: ") + error.what());
   }
 }
 
@@ -58,7 +62,7 @@ SimServiceConfig ServiceConfig(const Flags& f) {
   c.task = ParseTaskId(f.task);
   c.scene_file = f.scene;
   c.cameras = f.cameras;
-  ParseImageSize(f.image, &c.image_height_px, &c.image_width_px);
+  ParseImageFlag(f.image, &c.image_height_px, &c.image_width_px);
   c.jpeg = f.jpeg;
   c.mode = ParseStepMode(f.mode);
   c.lockstep_timeout_us = f.lockstep_timeout_ms * 1000;
@@ -84,7 +88,7 @@ int RecordScripted(const Flags& f) {
   ScriptedRecordingConfig c;
   c.task = ParseTaskId(f.task);
   c.cameras = f.cameras;
-  ParseImageSize(f.image, &c.image_height_px, &c.image_width_px);
+  ParseImageFlag(f.image, &c.image_height_px, &c.image_width_px);
   c.storage = f.jpeg ? ImageStorage::kJpeg : ImageStorage::kRaw;
   c.episode_ticks = f.episode_ticks;
   std::filesystem::create_directories(f.out_dir);

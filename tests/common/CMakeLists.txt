@@ -1,6 +1,7 @@
 msact_add_test(NAME common_unit_test
   SOURCES
     image_codec_test.cc
+    image_size_test.cc
     episode_io_test.cc
     lcm_messages_test.cc
     lcm_node_test.cc

@@ -10,6 +10,7 @@
 
 #include "msact/arm_command_t.hpp"
 #include "services/common/image_codec.h"
+#include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 #include "services/common/rate_loop.h"
@@ -235,9 +236,7 @@ void PrintFigures(const char* name, const EndToEndFigures& f) {
 
 int RunEndToEndBenchCommand(const EndToEndBenchFlags& flags) {
   int height = 0, width = 0;
-  if (std::sscanf(flags.image.c_str(), "%dx%d", &height, &width) != 2) {
-    throw std::invalid_argument("--image must be HxW");
-  }
+  ParseImageSize(flags.image, &height, &width);
   spdlog::set_level(spdlog::level::warn);
   std::printf(
       "msact-policy bench-e2e: %d camera(s), %dx%d JPEG, device %s, %d threads, %d "

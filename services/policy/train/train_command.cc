@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/image_size.h"
 #include "services/common/logging.h"
 
 namespace msact::policy {
@@ -89,12 +90,10 @@ int RunTrainCommand(const TrainFlags& flags) {
   m.image_height_px = 0;
   m.image_width_px = 0;
   if (!flags.image.empty()) {
-    const size_t x = flags.image.find('x');
     try {
-      m.image_height_px = std::stoi(flags.image.substr(0, x));
-      m.image_width_px = std::stoi(flags.image.substr(x + 1));
-    } catch (const std::exception&) {
-      throw PolicyConfigError("--image '" + flags.image + "' is not HxW");
+      ParseImageSize(flags.image, &m.image_height_px, &m.image_width_px);
+    } catch (const std::invalid_argument& error) {
+      throw PolicyConfigError(std::string("--image: ") + error.what());
     }
   }
   const TrainSummary summary = Train(config);
