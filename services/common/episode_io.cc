@@ -516,8 +516,23 @@ void EpisodeWriter::Close(const EpisodeMetadata* final_metadata) {
   if (closed < 0) throw EpisodeWriteError(partial + ": close failed: " + Hdf5ErrorMessage());
   // The rename is the commit point: make the data durable first, then the directory entry.
   FsyncPath(partial, O_RDONLY);
-  if (std::rename(partial.c_str(), path_.c_str()) != 0) {
-    throw EpisodeWriteError(partial + ": cannot rename to " + path_ + ": " + std::strerror(errno));
+  // Never over an existing episode (another writer's, or one a corrupted index pointed at):
+  // the partial then stays, complete and repairable, beside it.
+  if (renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, path_.c_str(), RENAME_NOREPLACE) != 0) {
+    const int rename_error = errno;
+    if (rename_error == EEXIST) {
+      throw EpisodeWriteError(partial + ": " + path_ + " already exists; the episode stays in " +
+                              partial);
+    }
+    // File systems without RENAME_NOREPLACE: a hard link fails the same way on an existing name.
+    if ((rename_error != EINVAL && rename_error != ENOSYS) ||
+        link(partial.c_str(), path_.c_str()) != 0) {
+      throw EpisodeWriteError(partial + ": cannot rename to " + path_ + ": " +
+                              std::strerror(rename_error == EINVAL || rename_error == ENOSYS
+                                                ? errno
+                                                : rename_error));
+    }
+    std::remove(partial.c_str());
   }
   FsyncPath(ParentDirectory(path_), O_RDONLY | O_DIRECTORY);
 }

@@ -86,10 +86,14 @@ std::string Validate(const image_t& msg) {
                          "JPEG data does not start with an SOI marker")
         .reason();
   }
+  // In 64 bits: row_stride * (height - 1) of two int32 fields wraps in 32 (a stride of
+  // 36,092,163 made a 581-byte 120x160 frame "fit", and readers ran off the buffer).
   const int64_t channels = msg.pixel_format == image_t::PIXEL_FORMAT_GRAY8 ? 1 : 3;
-  const int64_t packed = msg.width * channels;
-  return check.Require(msg.row_stride >= packed, "row_stride smaller than a row")
-      .Require(static_cast<int64_t>(msg.size) >= msg.row_stride * (msg.height - 1) + packed,
+  const int64_t packed = int64_t{msg.width} * channels;
+  const int64_t stride = msg.row_stride;
+  return check.Require(stride >= packed, "row_stride smaller than a row")
+      .Require(stride <= msg.size, "row_stride larger than the data")
+      .Require(int64_t{msg.size} >= stride * (int64_t{msg.height} - 1) + packed,
                "raw image data shorter than height rows")
       .reason();
 }

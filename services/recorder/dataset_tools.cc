@@ -148,7 +148,7 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
   }
   std::unique_ptr<EpisodeLayout> reference;
   std::string reference_path;
-  std::vector<int> indices;
+  std::vector<int64_t> indices;
   for (const EpisodeFileEntry& entry : entries) {
     const std::string& path = entry.path;
     if (entry.partial) {
@@ -225,7 +225,7 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
     }
   }
   std::sort(indices.begin(), indices.end());
-  for (int expected = 0, i = 0; i < static_cast<int>(indices.size()); ++expected, ++i) {
+  for (int64_t expected = 0, i = 0; i < static_cast<int64_t>(indices.size()); ++expected, ++i) {
     if (indices[i] != expected) {
       issues.push_back({EpisodePath(dir, expected),
                         "missing: ACT loads episode_0 .. episode_" +

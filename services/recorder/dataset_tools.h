@@ -11,7 +11,7 @@ namespace msact {
 
 /// What `msact-dataset info` shows of one episode file.
 struct EpisodeSummary {
-  int index = 0;
+  int64_t index = 0;
   std::string path;
   bool partial = false;     ///< a `.partial` file: the writer never finished
   std::string open_error;   ///< non-empty when the file does not open as an episode

@@ -13,12 +13,14 @@ namespace msact {
 
 namespace fs = std::filesystem;
 
-std::string EpisodePath(const std::string& dir, int index) {
+std::string EpisodePath(const std::string& dir, int64_t index) {
   return (fs::path(dir) / ("episode_" + std::to_string(index) + ".hdf5")).string();
 }
 
 std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir) {
-  static const std::regex kPattern(R"(episode_(\d{1,9})\.hdf5(\.partial)?)");
+  // Any number of digits: a file named beyond the recorder's range must still be seen (by
+  // verify, info, and the check that never overwrites).
+  static const std::regex kPattern(R"(episode_(\d{1,18})\.hdf5(\.partial)?)");
   std::vector<EpisodeFileEntry> entries;
   std::error_code error;
   if (!fs::is_directory(dir, error)) return entries;
@@ -26,7 +28,7 @@ std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir) {
     std::smatch match;
     const std::string name = item.path().filename().string();
     if (!std::regex_match(name, match, kPattern)) continue;
-    entries.push_back({std::stoi(match[1].str()), item.path().string(), match[2].matched});
+    entries.push_back({std::stoll(match[1].str()), item.path().string(), match[2].matched});
   }
   std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) {
     return a.index != b.index ? a.index < b.index : !a.partial && b.partial;
@@ -34,8 +36,8 @@ std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir) {
   return entries;
 }
 
-int NextEpisodeIndex(const std::string& dir) {
-  int next = 0;
+int64_t NextEpisodeIndex(const std::string& dir) {
+  int64_t next = 0;
   for (const auto& entry : ListEpisodeFiles(dir)) next = std::max(next, entry.index + 1);
   return next;
 }

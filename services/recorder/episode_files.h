@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -9,13 +10,17 @@ namespace msact {
 /// One episode file in a dataset directory: `episode_<index>.hdf5`, or the `.partial` file of
 /// an episode whose writer never finished.
 struct EpisodeFileEntry {
-  int index = 0;
+  int64_t index = 0;  ///< as named; files beyond kMaxEpisodeIndex are listed too
   std::string path;
   bool partial = false;
 };
 
+/// The highest episode index the recorder writes: 9 digits. Higher ones (a corrupted
+/// RECORDER_CONTROL asked for episode 2147483511) are refused.
+constexpr int64_t kMaxEpisodeIndex = 999'999'999;
+
 /// "episode_<index>.hdf5" inside `dir`.
-std::string EpisodePath(const std::string& dir, int index);
+std::string EpisodePath(const std::string& dir, int64_t index);
 
 /// Every episode file and partial file in `dir`, by index (a finished file before the partial
 /// of the same index). An absent directory lists nothing. Other files are ignored.
@@ -23,7 +28,7 @@ std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir);
 
 /// One above the highest index of any episode file or partial in `dir` (0 for none), so an
 /// interrupted session resumes after its last episode and never overwrites an unrepaired one.
-int NextEpisodeIndex(const std::string& dir);
+int64_t NextEpisodeIndex(const std::string& dir);
 
 /// The numeric root attributes of an HDF5 file (quality report, num_ticks, ...), read directly
 /// because EpisodeReader exposes only ACT's own attributes. Bool enums read as 0/1.

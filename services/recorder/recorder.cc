@@ -99,7 +99,13 @@ bool Recorder::Start(const EpisodeRequest& request, std::string* error) {
     *error = "cannot create " + config_.out_dir + ": " + fs_error.message();
     return false;
   }
-  const int index = request.index >= 0 ? request.index : NextEpisodeIndex(config_.out_dir);
+  const int64_t index = request.index >= 0 ? request.index : NextEpisodeIndex(config_.out_dir);
+  if (index > kMaxEpisodeIndex) {
+    *error = "episode index " + std::to_string(index) + " is beyond " +
+             std::to_string(kMaxEpisodeIndex) +
+             (request.index >= 0 ? "" : " (after the highest file in " + config_.out_dir + ")");
+    return false;
+  }
   for (const auto& entry : ListEpisodeFiles(config_.out_dir)) {
     if (entry.index == index) {
       *error = entry.path + " already exists";
@@ -107,7 +113,7 @@ bool Recorder::Start(const EpisodeRequest& request, std::string* error) {
     }
   }
   request_ = request;
-  index_ = index;
+  index_ = static_cast<int>(index);
   path_ = EpisodePath(config_.out_dir, index);
   error_.clear();
   state_ = State::kStartPending;

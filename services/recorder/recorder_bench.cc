@@ -68,7 +68,7 @@ RecorderBenchResult RunRecorderBench(const RecorderBenchConfig& config, Clock* c
         c < 4 ? aloha::CameraNames()[c] : "camera_" + std::to_string(c));
   }
   fs::create_directories(config.out_dir);
-  const int index = NextEpisodeIndex(config.out_dir);
+  const int64_t index = NextEpisodeIndex(config.out_dir);
 
   // Pre-built messages; only timestamps change per tick.
   std::mt19937 rng(7);

@@ -35,11 +35,19 @@ std::optional<AssembledTick> TickAssembler::AddState(const arm_state_t& state, i
                       std::to_string(config_.num_joints));
     return std::nullopt;
   }
-  if (state.utime <= last_state_utime_) {
+  if (state.utime <= last_state_utime_ && ++older_states_in_a_row_ < config_.clock_step_states) {
     Reject(error, "state utime " + std::to_string(state.utime) +
                       " is not after the previous state's");
     return std::nullopt;
   }
+  if (state.utime > recv_utime + config_.max_state_lead_us) {
+    Reject(error, "state utime " + std::to_string(state.utime) + " is " +
+                      std::to_string((state.utime - recv_utime) / 1000) +
+                      " ms after its arrival: a clock in the future");
+    return std::nullopt;
+  }
+  // Accepted: in order, or the source's clock stepped back and this is its new timeline.
+  older_states_in_a_row_ = 0;
   last_state_utime_ = state.utime;
   std::optional<AssembledTick> finished;
   if (pending_) finished = Finish(*pending_);

@@ -35,6 +35,9 @@ class Reporter {
 
 uint32_t LineOf(const toml::node& node) { return node.source().begin.line; }
 
+/// The longest duration a stack file may give [s].
+constexpr double kMaxDurationS = 7 * 24 * 3600;
+
 // The fields of one table: typed reads that expand ${...} and report the line of the field.
 class Fields {
  public:
@@ -95,6 +98,12 @@ class Fields {
     }
     if (!std::isfinite(*seconds) || *seconds < 0 || (*seconds == 0 && !zero_ok)) {
       Fail(*node, key, zero_ok ? "must be >= 0" : "must be > 0");
+    }
+    // Deadlines are computed in int64 nanoseconds: 1e10 s would overflow them (and the
+    // supervisor would kill at once instead of waiting).
+    if (*seconds > kMaxDurationS) {
+      Fail(*node, key, "must be at most " + std::to_string(static_cast<int>(kMaxDurationS)) +
+                           " s (a week)");
     }
     return static_cast<int64_t>(std::llround(*seconds * 1000));
   }

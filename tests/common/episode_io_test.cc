@@ -189,6 +189,23 @@ TEST_F(EpisodeIoTest, LayoutMatchesActLoaders) {
   testing::ExpectActRawLayout(path, 20, kJoints, {"top", "front"}, kHeight, kWidth);
 }
 
+TEST_F(EpisodeIoTest, CloseNeverReplacesAnExistingEpisode) {
+  const std::string path = Path("episode_5.hdf5");
+  std::ofstream(path) << "an episode recorded earlier";
+  EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
+  AppendTicks(&dut, 0, 5);
+  try {
+    dut.Close();
+    FAIL() << "closed over an existing file";
+  } catch (const EpisodeWriteError& error) {
+    EXPECT_NE(std::string(error.what()).find("already exists"), std::string::npos) << error.what();
+  }
+  std::ifstream kept(path);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(kept), {}), "an episode recorded earlier");
+  EpisodeReader partial(path + ".partial");  // the new episode is whole, beside it
+  EXPECT_EQ(partial.num_ticks(), 5);
+}
+
 TEST_F(EpisodeIoTest, TruncatedFileIsReportedWithItsName) {
   const std::string path = Path("episode_3.hdf5");
   {

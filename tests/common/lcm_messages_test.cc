@@ -88,6 +88,19 @@ attention_points_t MakeAttention() {
   return m;
 }
 
+modality_attention_t MakeModalityAttention() {
+  modality_attention_t m;
+  m.utime = 11;
+  m.seq = 5;
+  m.observation_utime = 10;
+  m.observation_seq = 4;
+  m.num_modalities = 4;
+  m.modality_names = {"latent", "joints", "points", "camera"};
+  m.token_counts = {1, 1, 6, 20};
+  m.intensity = {0.1f, 0.2f, 0.05f, 0.02f};
+  return m;
+}
+
 policy_status_t MakePolicyStatus() {
   policy_status_t m;
   m.utime = 12;
@@ -228,6 +241,7 @@ TEST(LcmMessagesTest, EveryTypeRoundTripsAndRejectsTruncation) {
   ExpectRoundTripAndWireChecks(MakeCommand());
   ExpectRoundTripAndWireChecks(MakeChunk());
   ExpectRoundTripAndWireChecks(MakeAttention());
+  ExpectRoundTripAndWireChecks(MakeModalityAttention());
   ExpectRoundTripAndWireChecks(MakePolicyStatus());
   ExpectRoundTripAndWireChecks(MakeHeartbeat());
   ExpectRoundTripAndWireChecks(MakeRecorderControl());
@@ -239,7 +253,8 @@ TEST(LcmMessagesTest, EveryTypeRoundTripsAndRejectsTruncation) {
 TEST(LcmMessagesTest, EveryDefinitionIsEmbedded) {
   EXPECT_EQ(EmbeddedLcmTypeNames(),
             "action_chunk_t,arm_command_t,arm_state_t,attention_points_t,image_t,"
-            "policy_status_t,recorder_control_t,recorder_status_t,service_heartbeat_t,"
+            "modality_attention_t,policy_status_t,recorder_control_t,recorder_status_t,"
+            "service_heartbeat_t,"
             "sim_control_t,sim_task_status_t");
 }
 

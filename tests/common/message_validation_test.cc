@@ -57,6 +57,26 @@ TEST(MessageValidationTest, LengthMismatchIsRejected) {
   image.height = 3;  // data too short for 3 rows
   EXPECT_NE(Validate(image), "");
 
+  // A stride whose 32-bit product with the rows wraps to fit a tiny payload (found by an
+  // attacker: it segfaulted the recorder and the policy).
+  image = ValidRgb();
+  image.width = 160;
+  image.height = 120;
+  image.row_stride = 36'092'163;  // 36,092,163 * 119 = 2^32 + 101 -> "101 + 480 bytes"
+  image.size = 581;
+  image.data.assign(581, 0);
+  EXPECT_NE(Validate(image), "");
+  image.width = 640;
+  image.height = 480;
+  image.row_stride = 1 << 30;
+  image.size = 640 * 3;
+  image.data.assign(640 * 3, 0);
+  EXPECT_NE(Validate(image), "");
+  image = ValidRgb();
+  image.row_stride = 13;  // longer than all the data
+  EXPECT_NE(Validate(image), "");
+
+
   action_chunk_t chunk;
   chunk.utime = 1;
   chunk.step_period_us = 20000;
@@ -174,6 +194,25 @@ TEST(MessageValidationTest, AttentionPointShapesAreChecked) {
   m.future_xy[0].pop_back();
   EXPECT_NE(Validate(m), "");
   m.future_xy = {{{{0.5f, 0.5f}}, {{std::nanf(""), 0.5f}}}};
+  EXPECT_NE(Validate(m), "");
+}
+
+TEST(MessageValidationTest, ModalityAttentionNeedsCountsAndFiniteIntensities) {
+  modality_attention_t m;
+  m.utime = 1;
+  m.num_modalities = 2;
+  m.modality_names = {"latent", "camera"};
+  m.token_counts = {1, 20};
+  m.intensity = {0.5f, 0.025f};
+  EXPECT_EQ(Validate(m), "");
+  m.intensity[1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(Validate(m), "");
+  m.intensity[1] = -0.1f;
+  EXPECT_NE(Validate(m), "");
+  m.intensity[1] = 0.025f;
+  m.token_counts[0] = 0;
+  EXPECT_NE(Validate(m), "");
+  m.token_counts = {1};
   EXPECT_NE(Validate(m), "");
 }
 

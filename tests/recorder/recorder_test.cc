@@ -148,6 +148,25 @@ TEST_F(RecorderTest, IndicesContinueAfterTheHighestFileAndNeverOverwrite) {
   EXPECT_EQ(dut.episode_index(), 4);
 }
 
+TEST_F(RecorderTest, EpisodeIndicesBeyondNineDigitsAreSeenAndNeverWritten) {
+  fs::create_directories(dir_);
+  // The file a corrupted RECORDER_CONTROL once produced: verify, info and the index must see it.
+  std::ofstream(dir_ / "episode_2147483511.hdf5") << "x";
+  const std::vector<EpisodeFileEntry> files = ListEpisodeFiles(dir_.string());
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0].index, 2147483511);
+  EXPECT_EQ(NextEpisodeIndex(dir_.string()), 2147483512);
+  Recorder dut(Config());
+  std::string error;
+  EXPECT_FALSE(dut.Start(Ticks(2), &error));
+  EXPECT_NE(error.find("beyond 999999999"), std::string::npos) << error;
+  fs::remove(dir_ / "episode_2147483511.hdf5");
+  EpisodeRequest request = Ticks(2);
+  request.index = 1'000'000'000;
+  EXPECT_FALSE(dut.Start(request, &error));
+  EXPECT_NE(error.find("beyond"), std::string::npos) << error;
+}
+
 TEST_F(RecorderTest, StopKeepsTheEpisodeSoFarAndDiscardDeletesIt) {
   Recorder dut(Config());
   std::string error;

@@ -212,6 +212,28 @@ TEST_F(TickAssemblerTest, RejectsMalformedInputWithAReason) {
   EXPECT_TRUE(decoder.AddFrame(0, good, 0, &error)) << error;
 }
 
+TEST_F(TickAssemblerTest, AStateFromTheFutureOrAClockStepBackDoesNotStopTheTicks) {
+  std::string error;
+  for (int k = 0; k < 3; ++k) State(k);
+  // One state stamped an hour ahead (a hostile peer, a broken clock): rejected, and the real
+  // states go on making ticks.
+  EXPECT_FALSE(dut_.AddState(test_traffic::State(3, Utime(3) + 3'600'000'000LL), Utime(3), &error));
+  EXPECT_NE(error.find("in the future"), std::string::npos) << error;
+  for (int k = 3; k < 6; ++k) EXPECT_TRUE(State(k)) << k;
+  // The source's clock steps back 10 s: after clock_step_states older states in a row the new
+  // timeline is followed.
+  const int64_t back_us = 10'000'000;
+  // (An accepted state finishes the pending tick, so AddState returns it.)
+  int rejected = 0;
+  for (int k = 6; k < 16; ++k) {
+    const int64_t utime = Utime(k) - back_us;
+    if (dut_.AddState(test_traffic::State(k, utime), utime + 300, &error)) break;
+    ++rejected;
+  }
+  EXPECT_EQ(rejected, Config().clock_step_states - 1);
+  EXPECT_TRUE(dut_.AddState(test_traffic::State(20, Utime(20) - back_us), Utime(20) - back_us + 300));
+}
+
 TEST_F(TickAssemblerTest, ConvertsBgrAndPaddedRowsToPackedRgbAndKeepsJpegBytes) {
   const std::vector<uint8_t> rgb = Pixels(0, 0, kWidth, kHeight);
   image_t bgr = test_traffic::Frame(&codec_, 0, 0, "top", kWidth, kHeight, false, Utime(0));
