@@ -74,7 +74,7 @@ LineSeries ValidationLoss(const std::string& run_dir, const std::string& name) {
     std::getline(fields, step, ',');
     std::getline(fields, split, ',');
     std::getline(fields, total, ',');
-    if (split != "validation" || step.empty() || total.empty()) continue;
+    if (split != "val" || step.empty() || total.empty()) continue;  // trainer.cc: "val"
     series.x.push_back(std::stod(step));
     series.y.push_back(std::stod(total));
   }
@@ -282,8 +282,20 @@ void WriteReport(const Protocol& protocol) {
         }
         md << "\n";
         if (traces.empty()) continue;
-        // The first traced episode's pictures: intensity over the episode, points on frames.
-        const IntensityFigures first = IntensityOfTrace(ReadText(traces.front()));
+        // Pictures of the traced episode that got furthest (the first of those): intensity over
+        // the episode, points on frames.
+        fs::path shown = traces.front();
+        int shown_stage = -1;
+        for (const fs::path& trace : traces) {
+          int stage = 0;
+          const json parsed = json::parse(ReadText(trace));  // outlives the loop over its ticks
+          for (const json& tick : parsed["ticks"]) stage = std::max(stage, tick.value("stage", 0));
+          if (stage > shown_stage) {
+            shown_stage = stage;
+            shown = trace;
+          }
+        }
+        const IntensityFigures first = IntensityOfTrace(ReadText(shown));
         if (!first.ticks.empty()) {
           std::vector<LineSeries> curves;
           for (size_t m = 0; m < first.modalities.size(); ++m) {
@@ -296,10 +308,13 @@ void WriteReport(const Protocol& protocol) {
           }
           PlotAxes axes{task + " / " + v.name + ": modality intensity over an episode", "tick", true,
                         0, 0, false, {}};
+          // Where each stage is first reached (contacts flicker, the highest stage so far not).
+          int reached = first.stages.empty() ? 0 : first.stages[0];
           for (size_t t = 1; t < first.stages.size(); ++t) {
-            if (first.stages[t] != first.stages[t - 1]) {
+            if (first.stages[t] > reached) {
+              reached = first.stages[t];
               axes.x_marks.push_back({static_cast<double>(first.ticks[t]),
-                                      "stage " + std::to_string(first.stages[t])});
+                                      "stage " + std::to_string(reached)});
             }
           }
           const std::string png = "intensity_" + task + "_" + v.name + ".png";
@@ -307,7 +322,7 @@ void WriteReport(const Protocol& protocol) {
           pictures += "![" + v.name + " intensity](" + png + ") ";
         }
         const std::string montage = "attention_" + task + "_" + v.name + ".png";
-        if (WriteAttentionMontage(traces.front(), task + " / " + v.name +
+        if (WriteAttentionMontage(shown, task + " / " + v.name +
                                                       ": attention points and predicted trajectories",
                                   out / montage)) {
           pictures += "![" + v.name + " attention](" + montage + ") ";
@@ -336,15 +351,26 @@ void WriteReport(const Protocol& protocol) {
       }
       learning.push_back(curve);
       losses.push_back(ValidationLoss((out / "train" / task / v.name).string(), v.name));
+      if (!losses.back().y.empty()) {
+        results["tasks"][task]["final_validation_loss"][v.name] = losses.back().y.back();
+      }
     }
-    const std::string learning_png = "learning_" + task + ".png";
-    const std::string loss_png = "loss_" + task + ".png";
-    WriteLinePlotPng((out / learning_png).string(), learning,
-                     {task + ": final-stage success vs training step", "step", false, 0, 1, true, {}});
-    WriteLinePlotPng((out / loss_png).string(), losses,
-                     {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false, {}});
-    md << "\n### Learning\n\n![success vs step](" << learning_png << ") ![validation loss]("
-       << loss_png << ")\n";
+    auto any_points = [](const std::vector<LineSeries>& series) {
+      for (const LineSeries& s : series) {
+        if (!s.x.empty()) return true;
+      }
+      return false;
+    };
+    if (any_points(learning) || any_points(losses)) {
+      const std::string learning_png = "learning_" + task + ".png";
+      const std::string loss_png = "loss_" + task + ".png";
+      WriteLinePlotPng((out / learning_png).string(), learning,
+                       {task + ": final-stage success vs training step", "step", false, 0, 1, true, {}});
+      WriteLinePlotPng((out / loss_png).string(), losses,
+                       {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false, {}});
+      md << "\n### Learning\n\n![success vs step](" << learning_png << ") ![validation loss]("
+         << loss_png << ")\n";
+    }
   }
 
   md << "\n## Protocol\n\n- demonstrations: " << protocol.demonstrations.episodes

@@ -131,6 +131,7 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
   EXPECT_FALSE(results["tasks"]["transfer_cube"]["drift"].contains("act"));
   EXPECT_GT(results["tasks"]["transfer_cube"]["intensity"]["act"]["camera"].get<double>(), 0);
   EXPECT_GT(results["tasks"]["transfer_cube"]["intensity"]["msact"]["points"].get<double>(), 0);
+  EXPECT_GT(results["tasks"]["transfer_cube"]["final_validation_loss"]["act"].get<double>(), 0);
 
   // Killed mid-training (after a checkpoint), then mid-evaluation (after an episode).
   KillWhenExists(Start(resumed),
