@@ -4,6 +4,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 #include <map>
+#include <set>
 #include <stdexcept>
 
 #include "services/common/lcm_wire_check.h"
@@ -21,20 +22,53 @@ std::unique_ptr<lcm::LogFile> OpenLog(const std::string& path) {
   return log;
 }
 
-bool HasControlMessages(const std::string& path) {
+/// Every channel the log has events on.
+std::set<std::string> LogChannels(const std::string& path) {
   auto log = OpenLog(path);
+  std::set<std::string> channels;
   for (const lcm::LogEvent* event = log->readNextEvent(); event != nullptr;
        event = log->readNextEvent()) {
-    if (event->channel == kRecorderControlChannel) return true;
+    channels.insert(event->channel);
   }
-  return false;
+  return channels;
+}
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string joined;
+  for (const auto& name : names) joined += (joined.empty() ? "" : ", ") + name;
+  return joined.empty() ? "none" : joined;
 }
 
 }  // namespace
 
-LogImportSummary ImportLog(const LogImportConfig& config) {
+LogImportSummary ImportLog(const LogImportConfig& import_config) {
   LogImportSummary summary;
-  summary.followed_control = HasControlMessages(config.log_path);
+  const std::set<std::string> channels = LogChannels(import_config.log_path);
+  const std::string& log_path = import_config.log_path;
+  if (channels.count(kStateChannel) == 0) {
+    throw std::runtime_error(log_path + ": no " + std::string(kStateChannel) +
+                             " in the log: there is nothing to make ticks from");
+  }
+  // The cameras: as asked, or those of them the log has; never a silent empty import.
+  LogImportConfig config = import_config;
+  std::vector<std::string>& cameras_wanted = config.recorder.alignment.camera_names;
+  std::vector<std::string> present, missing;
+  for (const std::string& camera : cameras_wanted) {
+    (channels.count(aloha::CameraChannel(camera)) > 0 ? present : missing).push_back(camera);
+  }
+  if (present.empty() || (!missing.empty() && !config.cameras_from_log)) {
+    std::vector<std::string> in_log;
+    for (const std::string& channel : channels) {
+      if (channel.rfind("CAMERA_", 0) == 0) in_log.push_back(channel);
+    }
+    throw std::runtime_error(log_path + ": the log has no " +
+                             (present.empty() ? std::string("camera of ") + Join(cameras_wanted)
+                                              : Join(missing)) +
+                             " (camera channels in it: " + Join(in_log) + "); pass --cameras");
+  }
+  cameras_wanted = present;
+  summary.cameras = present;
+  summary.followed_control = channels.count(kRecorderControlChannel) > 0;
   auto log = OpenLog(config.log_path);
   Recorder recorder(config.recorder);
   std::map<std::string, int> camera_index;
@@ -119,6 +153,14 @@ LogImportSummary ImportLog(const LogImportConfig& config) {
   if (!summary.followed_control && config.episode_ticks > 0 && !summary.episodes.empty() &&
       !summary.episodes.back().kept && summary.episodes.back().error.empty()) {
     summary.episodes.pop_back();  // the unfinished remainder, deleted above
+  }
+  bool kept = false;
+  for (const EpisodeResult& episode : summary.episodes) kept = kept || episode.kept;
+  if (!kept && !failed) {
+    throw std::runtime_error(log_path + ": no episode came out of " +
+                             std::to_string(summary.events) + " events (" +
+                             std::to_string(summary.invalid) +
+                             " invalid): too short for --duration, or no frame of every camera");
   }
   return summary;
 }

@@ -16,6 +16,9 @@ struct LogImportConfig {
   /// consecutive episodes of this length (a shorter remainder is dropped); 0 makes the whole
   /// log one episode.
   int64_t episode_ticks = 0;
+  /// true: record the cameras the log holds (of recorder.alignment.camera_names, in that
+  /// order) instead of requiring every one of them.
+  bool cameras_from_log = false;
 };
 
 /// Result of an import.
@@ -23,6 +26,7 @@ struct LogImportSummary {
   int64_t events = 0;          ///< log events read
   int64_t invalid = 0;         ///< events on a recorder channel rejected by the checks
   bool followed_control = false;  ///< episodes came from RECORDER_CONTROL messages in the log
+  std::vector<std::string> cameras;  ///< the cameras recorded
   std::vector<EpisodeResult> episodes;
 };
 
@@ -32,8 +36,9 @@ struct LogImportSummary {
 /// a live message. If the log holds RECORDER_CONTROL messages they start and stop episodes as
 /// they did live, so an import reproduces the live recording of the same traffic.
 ///
-/// @throws std::runtime_error when the log cannot be opened; a write failure ends the import
-/// and is reported in the last EpisodeResult.
+/// @throws std::runtime_error when the log cannot be opened, holds no ALOHA_STATE, lacks a
+/// requested camera (naming what is missing and what the log has) or yields no episode; a
+/// write failure ends the import and is reported in the last EpisodeResult.
 LogImportSummary ImportLog(const LogImportConfig& config);
 
 }  // namespace msact

@@ -205,6 +205,7 @@ int main(int argc, char** argv) {
       config.log_path = log_path;
       config.recorder = MakeRecorderConfig(flags, common, "import:" + log_path);
       config.episode_ticks = DurationTicks(import_duration_s, aloha::kControlPeriodUs);
+      config.cameras_from_log = import->count("--cameras") == 0;
       const LogImportSummary summary = ImportLog(config);
       bool failed = false;
       for (const EpisodeResult& result : summary.episodes) {
@@ -214,7 +215,9 @@ int main(int argc, char** argv) {
                                   : result.error.empty() ? "episode discarded" : result.error)
                   << "\n";
       }
-      std::cout << summary.events << " events, " << summary.invalid << " invalid; episodes "
+      std::cout << summary.events << " events, " << summary.invalid << " invalid; cameras";
+      for (const std::string& camera : summary.cameras) std::cout << " " << camera;
+      std::cout << "; episodes "
                 << (summary.followed_control ? "from RECORDER_CONTROL" : "by duration") << "\n";
       return failed ? 1 : 0;
     }

@@ -145,6 +145,37 @@ TEST_F(LogImportTest, WithoutControlTheLogIsSplitByDuration) {
   EXPECT_EQ(EpisodeReader(whole.episodes[0].path).num_ticks(), 30);
 }
 
+TEST_F(LogImportTest, CamerasTheLogLacksAreNamedOrLeftOutNeverAnEmptySuccess) {
+  WriteLog(/*control=*/false, nullptr);  // CAMERA_TOP and CAMERA_FRONT only
+  LogImportConfig config;
+  config.log_path = log_path_;
+  config.recorder = Config("four");
+  config.recorder.alignment.camera_names = {"top", "front", "left_wrist", "right_wrist"};
+  try {
+    ImportLog(config);
+    FAIL() << "imported a log without the wrist cameras";
+  } catch (const std::runtime_error& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("no left_wrist, right_wrist"), std::string::npos) << what;
+    EXPECT_NE(what.find("CAMERA_FRONT, CAMERA_TOP"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "four" / "episode_0.hdf5"));
+  // Without --cameras: the cameras the log has.
+  config.cameras_from_log = true;
+  const LogImportSummary summary = ImportLog(config);
+  EXPECT_EQ(summary.cameras, (std::vector<std::string>{"top", "front"}));
+  ASSERT_EQ(summary.episodes.size(), 1u);
+  EXPECT_EQ(EpisodeReader(summary.episodes[0].path).layout().camera_names,
+            (std::vector<std::string>{"top", "front"}));
+  // No camera at all, or an episode length the log cannot fill: an error, not "0 episodes".
+  config.recorder = Config("wrist");
+  config.recorder.alignment.camera_names = {"left_wrist"};
+  EXPECT_THROW(ImportLog(config), std::runtime_error);
+  config.recorder = Config("long");
+  config.episode_ticks = 100;
+  EXPECT_THROW(ImportLog(config), std::runtime_error);
+}
+
 TEST_F(LogImportTest, MissingLogIsAClearError) {
   LogImportConfig config;
   config.log_path = (dir_ / "missing.lcmlog").string();
