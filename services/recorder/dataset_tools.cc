@@ -184,9 +184,11 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
       for (const char* name : {"qpos", "qvel", "effort", "action"}) {
         const std::vector<float> values = reader.ReadJointArray(name);
         for (size_t i = 0; i < values.size(); ++i) {
-          if (!std::isfinite(values[i])) {
-            fail(std::string(name) + " is not finite at tick " + std::to_string(i / joints) +
-                 ", joint " + JointName(i % joints, joints));
+          if (!std::isfinite(values[i]) || std::abs(values[i]) > aloha::kMaxPlausibleJointValue) {
+            fail(std::string(name) + (std::isfinite(values[i]) ? " holds an absurd value (" +
+                                                                     std::to_string(values[i]) + ")"
+                                                               : " is not finite") +
+                 " at tick " + std::to_string(i / joints) + ", joint " + JointName(i % joints, joints));
             break;
           }
         }

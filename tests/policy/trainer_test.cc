@@ -1,11 +1,13 @@
 #include "services/policy/train/trainer.h"
 
-#include <filesystem>
-#include <fstream>
-
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
 
 #include "services/common/episode_io.h"
 #include "services/policy/model/checkpoint.h"
@@ -21,8 +23,11 @@ constexpr int kJoints = 3;  // the disc's (x, y) and a constant third joint
 
 // Writes the synthetic scene as ACT-format episodes: qpos = the disc's position now, action =
 // its position at t + 1, third joint constant 0.5.
+// `edit` (optional) may change episode e's qpos and action at tick t before they are written.
+using TickEdit = std::function<void(size_t e, int64_t t, std::vector<float>* qpos,
+                                    std::vector<float>* action)>;
 void WriteEpisodes(const fs::path& dir, const std::vector<SyntheticEpisode>& episodes, bool sim,
-                   ImageStorage storage) {
+                   ImageStorage storage, const TickEdit& edit = nullptr) {
   fs::create_directories(dir);
   for (size_t e = 0; e < episodes.size(); ++e) {
     const auto& ep = episodes[e];
@@ -40,10 +45,11 @@ void WriteEpisodes(const fs::path& dir, const std::vector<SyntheticEpisode>& epi
     for (int64_t t = 0; t < length; ++t) {
       const torch::Tensor hwc = ep.frames[t].permute({1, 2, 0}).contiguous();
       const int64_t next = std::min(t + 1, length - 1);
-      const std::vector<float> qpos{ep.positions[t][0].item<float>(),
-                                    ep.positions[t][1].item<float>(), 0.5f};
-      const std::vector<float> action{ep.positions[next][0].item<float>(),
-                                      ep.positions[next][1].item<float>(), 0.5f};
+      std::vector<float> qpos{ep.positions[t][0].item<float>(), ep.positions[t][1].item<float>(),
+                              0.5f};
+      std::vector<float> action{ep.positions[next][0].item<float>(),
+                                ep.positions[next][1].item<float>(), 0.5f};
+      if (edit) edit(e, t, &qpos, &action);
       const std::vector<float> zeros(kJoints, 0.0f);
       EpisodeTick tick;
       tick.utime = 1000 + t * 20000;
@@ -218,6 +224,62 @@ TEST_F(TrainerTest, RefusesDirectoriesWithoutUsableEpisodes) {
   c.model.camera_names = {"front"};
   c.model.attention_camera_names = {"front"};
   EXPECT_THROW(Train(c), DatasetError);
+
+  // Non-finite or absurd joint values: refused, naming the file, dataset, tick and joint
+  // (they used to train to "loss nan" and a checkpoint of null means, exit 0).
+  const std::vector<std::pair<float, std::string>> poisons = {
+      {std::numeric_limits<float>::quiet_NaN(), "/observations/qpos holds nan at tick 7"},
+      {3e38f, "/action holds 3000000"}};
+  for (size_t p = 0; p < poisons.size(); ++p) {
+    const fs::path dir = root_ / ("poisoned_" + std::to_string(p));
+    WriteEpisodes(dir, episodes_, true, ImageStorage::kRaw,
+                  [&](size_t e, int64_t t, std::vector<float>* qpos, std::vector<float>* action) {
+                    if (e == 2 && t == 7) (p == 0 ? *qpos : *action)[1] = poisons[p].first;
+                  });
+    c = SmallRun("bad");
+    c.episode_dir = dir.string();
+    try {
+      Train(c);
+      ADD_FAILURE() << "trained on " << poisons[p].first;
+    } catch (const DatasetError& error) {
+      const std::string what = error.what();
+      EXPECT_NE(what.find("episode_2.hdf5"), std::string::npos) << what;
+      EXPECT_NE(what.find(poisons[p].second), std::string::npos) << what;
+      EXPECT_NE(what.find("joint 1"), std::string::npos) << what;
+    }
+  }
+  // An unfinished episode (a .partial renamed by hand) is refused too.
+  const fs::path unfinished = root_ / "unfinished";
+  WriteEpisodes(unfinished, episodes_, true, ImageStorage::kRaw);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    EpisodeLayout layout = EpisodeReader((unfinished / "episode_0.hdf5").string()).layout();
+    EpisodeWriter writer((unfinished / "episode_9.hdf5").string(), layout, EpisodeMetadata{});
+    writer.set_flush_interval_ticks(2);
+    const std::vector<float> zeros(kJoints, 0.0f);
+    const std::vector<uint8_t> pixels(
+        static_cast<size_t>(3 * layout.image_height * layout.image_width), 0);
+    for (int t = 0; t < 4; ++t) {
+      EpisodeTick tick;
+      tick.utime = 1000 + t * 20000;
+      tick.qpos = tick.qvel = tick.effort = tick.action = zeros.data();
+      tick.frames = {EpisodeFrame{pixels.data(), pixels.size()}};
+      writer.Append(tick);
+    }
+    _exit(0);  // dies without Close(), like a SIGKILL
+  }
+  waitpid(child, nullptr, 0);
+  fs::rename(unfinished / "episode_9.hdf5.partial", unfinished / "episode_9.hdf5");
+  c = SmallRun("bad");
+  c.episode_dir = unfinished.string();
+  try {
+    Train(c);
+    ADD_FAILURE() << "trained on an unfinished episode";
+  } catch (const DatasetError& error) {
+    EXPECT_NE(std::string(error.what()).find("episode_9.hdf5 is unfinished"), std::string::npos)
+        << error.what();
+  }
 }
 
 }  // namespace

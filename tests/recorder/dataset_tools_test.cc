@@ -91,6 +91,30 @@ TEST_F(DatasetToolsTest, VerifyPassesAGoodDatasetAndNamesWhatIsWrong) {
   EXPECT_TRUE(HasFatalIssueAbout(dir_.string(), "no episode"));
 }
 
+TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
+  // A finite but absurd position (3e38 was seen) passes message validation and is recorded;
+  // verify must not call the dataset OK.
+  RecorderConfig config;
+  config.out_dir = dir_.string();
+  config.alignment.camera_names = {"top", "front"};
+  Recorder recorder(config);
+  ImageCodec codec;
+  std::string error;
+  EpisodeRequest request;
+  request.num_ticks = 5;
+  ASSERT_TRUE(recorder.Start(request, &error)) << error;
+  for (int64_t k = 100; k < 110; ++k) {
+    const int64_t utime = 1'000'000 + k * kPeriodUs;
+    recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
+    recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, false, utime), utime);
+    arm_state_t state = State(k, utime);
+    if (k == 102) state.position[3] = 3e38;
+    recorder.OnState(state, utime);
+    recorder.OnCommand(Command(k, utime), utime);
+  }
+  EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "qpos holds an absurd value"));
+}
+
 TEST_F(DatasetToolsTest, StatsAreActsNormalisationStatistics) {
   const DatasetStatistics stats = ComputeDatasetStatistics(dir_.string());
   EXPECT_EQ(stats.episodes, 3);

@@ -1,6 +1,7 @@
 #include "services/policy/train/episode_dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -11,6 +12,7 @@
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
 #include "services/common/progress.h"
+#include "services/common/robot_spec.h"
 
 namespace msact::policy {
 namespace {
@@ -106,11 +108,25 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
     if (size != stored_size_) throw DatasetError(path + " has another image size than the rest");
     episode->num_ticks = episode->reader->num_ticks();
     if (episode->num_ticks < 1) throw DatasetError(path + " has no ticks");
+    if (!episode->reader->complete()) {
+      throw DatasetError(path + " is unfinished (its writer never closed it): repair it with "
+                                "msact-recorder repair, or move it away");
+    }
     episode->sim = episode->reader->metadata().sim;
     episode->jpeg = layout.storage == ImageStorage::kJpeg;
-    episode->qpos = ToTensor(episode->reader->ReadJointArray("qpos"), episode->num_ticks, joints);
-    episode->action =
-        ToTensor(episode->reader->ReadJointArray("action"), episode->num_ticks, joints);
+    for (const char* name : {"qpos", "action"}) {
+      const std::vector<float> values = episode->reader->ReadJointArray(name);
+      for (size_t i = 0; i < values.size(); ++i) {
+        if (!std::isfinite(values[i]) || std::abs(values[i]) > aloha::kMaxPlausibleJointValue) {
+          throw DatasetError(path + ": /" + (std::string(name) == "qpos" ? "observations/" : "") +
+                             name + " holds " + std::to_string(values[i]) + " at tick " +
+                             std::to_string(i / joints) + ", joint " + std::to_string(i % joints) +
+                             ": not a joint value (msact-dataset verify lists every such file)");
+        }
+      }
+      (std::string(name) == "qpos" ? episode->qpos : episode->action) =
+          ToTensor(values, episode->num_ticks, joints);
+    }
     episodes_.push_back(std::move(episode));
   }
 
