@@ -5,6 +5,11 @@
 namespace msact::stack {
 namespace {
 
+// Bounds that keep a hostile or broken stack file from costing gigabytes: every nesting level
+// copies its default, so 120 KB of nested ${A:-...} needed over 2 GB.
+constexpr int kMaxNestingDepth = 16;
+constexpr size_t kMaxExpandedBytes = 1 << 20;
+
 bool IsNameStart(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
 bool IsNameChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
 
@@ -41,11 +46,23 @@ std::optional<Reference> ParseReference(const std::string& inside) {
   return ref;
 }
 
-}  // namespace
+/// The start of a long text, for messages (the whole of a 120 KB value would not help).
+std::string Excerpt(const std::string& text) {
+  constexpr size_t kShown = 80;
+  return text.size() <= kShown ? text : text.substr(0, kShown) + "...";
+}
 
-std::string ExpandVariables(const std::string& text, const VariableLookup& lookup) {
+std::string Expand(const std::string& text, const VariableLookup& lookup, int depth) {
+  if (depth > kMaxNestingDepth) {
+    throw SubstitutionError("${...:-...} nested deeper than " + std::to_string(kMaxNestingDepth) +
+                            " levels in \"" + Excerpt(text) + "\"");
+  }
   std::string out;
   for (size_t i = 0; i < text.size(); ++i) {
+    if (out.size() > kMaxExpandedBytes) {
+      throw SubstitutionError("expands to more than " + std::to_string(kMaxExpandedBytes) +
+                              " bytes: \"" + Excerpt(text) + "\"");
+    }
     if (text[i] != '$') {
       out += text[i];
       continue;
@@ -59,21 +76,21 @@ std::string ExpandVariables(const std::string& text, const VariableLookup& looku
       throw SubstitutionError(
           "'$' must start ${NAME} or ${NAME:-default} (write $$ for a "
           "literal $) in \"" +
-          text + "\"");
+          Excerpt(text) + "\"");
     }
     const size_t close = MatchingBrace(text, i);
     if (close == std::string::npos) {
-      throw SubstitutionError("unterminated ${ in \"" + text + "\"");
+      throw SubstitutionError("unterminated ${ in \"" + Excerpt(text) + "\"");
     }
     const std::string inside = text.substr(i + 2, close - i - 2);
     const std::optional<Reference> ref = ParseReference(inside);
     if (!ref) {
-      throw SubstitutionError("bad reference ${" + inside +
+      throw SubstitutionError("bad reference ${" + Excerpt(inside) +
                               "}: expected ${NAME} or ${NAME:-default}");
     }
     const std::optional<std::string> value = lookup(ref->name);
     if (ref->fallback) {
-      out += value && !value->empty() ? *value : ExpandVariables(*ref->fallback, lookup);
+      out += value && !value->empty() ? *value : Expand(*ref->fallback, lookup, depth + 1);
     } else if (value) {
       out += *value;
     } else {
@@ -82,7 +99,21 @@ std::string ExpandVariables(const std::string& text, const VariableLookup& looku
     }
     i = close;
   }
+  if (out.size() > kMaxExpandedBytes) {
+    throw SubstitutionError("expands to more than " + std::to_string(kMaxExpandedBytes) +
+                            " bytes: \"" + Excerpt(text) + "\"");
+  }
   return out;
+}
+
+}  // namespace
+
+std::string ExpandVariables(const std::string& text, const VariableLookup& lookup) {
+  if (text.size() > kMaxExpandedBytes) {
+    throw SubstitutionError("a value of " + std::to_string(text.size()) + " bytes (at most " +
+                            std::to_string(kMaxExpandedBytes) + "): \"" + Excerpt(text) + "\"");
+  }
+  return Expand(text, lookup, 0);
 }
 
 }  // namespace msact::stack

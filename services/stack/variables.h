@@ -28,9 +28,10 @@ using VariableLookup = std::function<std::optional<std::string>(const std::strin
 ///   ${NAME:-default}  the value, or `default` (itself expanded) when NAME is unset or empty
 ///   $$                a literal $
 /// Any other `$` is an error, so `$HOME` (which sh would expand) is caught instead of passed on.
-/// NAME is [A-Za-z_][A-Za-z0-9_]*. Pure: the caller decides what `lookup` sees.
+/// NAME is [A-Za-z_][A-Za-z0-9_]*. Defaults nest at most 16 deep, and neither the text nor its
+/// expansion may exceed 1 MiB. Pure: the caller decides what `lookup` sees.
 /// @throws UnsetVariableError for an unset NAME without default, SubstitutionError for a
-/// malformed reference; both name it.
+/// malformed reference or one beyond the bounds; both name it.
 std::string ExpandVariables(const std::string& text, const VariableLookup& lookup);
 
 }  // namespace msact::stack

@@ -39,6 +39,30 @@ TEST_F(StackVariablesTest, DefaultWhenUnsetOrEmptyAndDefaultsNest) {
   EXPECT_EQ(Expand("${A:-}"), "");
 }
 
+TEST_F(StackVariablesTest, NestingAndSizeAreBoundedSoAHostileFileCostsNoMemory) {
+  // 120 KB of nested defaults once needed over 2 GB: now a quick, short error.
+  std::string nested;
+  for (int i = 0; i < 10'000; ++i) nested += "${A:-";
+  nested += "x";
+  for (int i = 0; i < 10'000; ++i) nested += "}";
+  try {
+    Expand(nested);
+    FAIL() << "expanded 10,000 nested defaults";
+  } catch (const SubstitutionError& error) {
+    EXPECT_NE(std::string(error.what()).find("nested deeper than 16"), std::string::npos);
+    EXPECT_LT(std::string(error.what()).size(), 300u) << "the message quotes an excerpt";
+  }
+  std::string sixteen = "x";
+  for (int i = 0; i < 16; ++i) sixteen = "${A:-" + sixteen + "}";
+  EXPECT_EQ(Expand(sixteen), "x");
+  // A value that expands past 1 MiB (a variable of 64 KiB used 20 times).
+  values_["BIG"] = std::string(64 * 1024, 'b');
+  std::string many;
+  for (int i = 0; i < 20; ++i) many += "${BIG}";
+  EXPECT_THROW(Expand(many), SubstitutionError);
+  EXPECT_THROW(Expand(std::string(2 << 20, 'a')), SubstitutionError);
+}
+
 TEST_F(StackVariablesTest, DoubleDollarIsALiteralDollar) {
   EXPECT_EQ(Expand("cost $$5"), "cost $5");
 }
