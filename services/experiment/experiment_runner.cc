@@ -431,8 +431,10 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
   };
   const double stage_rate = rate_of(stage);
   const double stage_eta = stage_rate > 0 ? stage_rate * static_cast<double>(total - done) : -1;
-  double experiment_eta = stage_eta;
-  for (size_t i = stage_index_ + 1; i < stages_.size() && experiment_eta >= 0; ++i) {
+  // The experiment's: the stages whose kind has been timed, with "+" when some has not.
+  bool untimed = stage_eta < 0;
+  double experiment_eta = std::max(0.0, stage_eta);
+  for (size_t i = stage_index_ + 1; i < stages_.size(); ++i) {
     const Stage& s = stages_[i];
     std::error_code ec;
     if (fs::exists(fs::path(s.dir) / kRecordFile, ec) &&
@@ -440,9 +442,15 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
       continue;
     }
     const double r = rate_of(s);
-    experiment_eta = r > 0 ? experiment_eta + r * static_cast<double>(UnitsTotal(s)) : -1;
+    if (r > 0) {
+      experiment_eta += r * static_cast<double>(UnitsTotal(s));
+    } else {
+      untimed = true;
+    }
   }
   auto eta = [](double s) { return s < 0 ? std::string("?") : ProgressBar::FormatDuration(s); };
+  const std::string experiment_text =
+      experiment_eta > 0 || !untimed ? eta(experiment_eta) + (untimed ? "+" : "") : "?";
   const char* units = stage.kind == StageKind::kTraining ? "steps" : "episodes";
   std::fprintf(progress_,
                "experiment %s: stage %zu/%zu %s  %lld/%lld %s, %s elapsed, stage ETA %s, "
@@ -450,7 +458,7 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
                protocol_.name.c_str(), stage_index_ + 1, stages_.size(), stage.id.c_str(),
                static_cast<long long>(done), static_cast<long long>(total), units,
                ProgressBar::FormatDuration(now - started_s).c_str(), eta(stage_eta).c_str(),
-               eta(experiment_eta).c_str());
+               experiment_text.c_str());
   std::fflush(progress_);
 }
 

@@ -42,7 +42,8 @@ void AdoptStage(const Protocol& protocol, const std::string& stage_id, bool comp
 /// when its outputs are; a stage directory with another identity stops the run (results of two
 /// protocols are never mixed). Only one runner works on an output directory at a time (a lock
 /// file). Children's output goes to <output_dir>/logs/. Progress lines (stage, its ETA, the
-/// experiment's ETA) go to `progress`.
+/// experiment's ETA from the rates earlier stages of each kind measured, "+" while some kind is
+/// not timed yet) go to `progress`.
 class ExperimentRunner {
  public:
   ExperimentRunner(Protocol protocol, CommandContext context, std::FILE* progress = stderr);
