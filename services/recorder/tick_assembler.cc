@@ -40,15 +40,23 @@ std::optional<AssembledTick> TickAssembler::AddState(const arm_state_t& state, i
                       " is not after the previous state's");
     return std::nullopt;
   }
-  if (state.utime > recv_utime + config_.max_state_lead_us) {
-    Reject(error, "state utime " + std::to_string(state.utime) + " is " +
-                      std::to_string((state.utime - recv_utime) / 1000) +
-                      " ms after its arrival: a clock in the future");
+  // A stamp may run ahead of the wall clock (the sim's lockstep and fast modes stamp sim time),
+  // but not leap: compared with the previous state, its clock may not have advanced more than
+  // max_state_lead_us beyond the arrival clock.
+  if (last_state_utime_ != INT64_MIN && state.utime > last_state_utime_ &&
+      (state.utime - last_state_utime_) - (recv_utime - last_state_recv_utime_) >
+          config_.max_state_lead_us) {
+    Reject(error, "state utime " + std::to_string(state.utime) + " leaps " +
+                      std::to_string((state.utime - last_state_utime_) / 1000) +
+                      " ms past the previous state in " +
+                      std::to_string((recv_utime - last_state_recv_utime_) / 1000) +
+                      " ms of arrival time: a clock in the future");
     return std::nullopt;
   }
   // Accepted: in order, or the source's clock stepped back and this is its new timeline.
   older_states_in_a_row_ = 0;
   last_state_utime_ = state.utime;
+  last_state_recv_utime_ = recv_utime;
   std::optional<AssembledTick> finished;
   if (pending_) finished = Finish(*pending_);
   PendingState next;

@@ -28,8 +28,9 @@ struct TickAlignmentConfig {
   /// [us] a command computed longer than this before the state is stale (still used: the arm
   /// holds the last command, so it is the target; counted in the report).
   int64_t max_command_age_us = 100'000;
-  /// [us] a state stamped further than this after its own arrival is from a broken or hostile
-  /// clock and is rejected (accepted, it would make every later real state look old).
+  /// [us] a state whose stamp leaps further than this ahead of the arrival clock since the
+  /// previous state is from a broken or hostile clock and is rejected (accepted, it would make
+  /// every later real state look old). Sim time running ahead of the wall clock is fine.
   int64_t max_state_lead_us = 2'000'000;
   /// States in a row older than the newest accepted one after which the state source is taken
   /// to have stepped its clock back, and its new timeline is followed (100 ms at 50 Hz).
@@ -158,6 +159,7 @@ class TickAssembler {
   int64_t leader_utime_ = 0;
   std::optional<PendingState> pending_;
   int64_t last_state_utime_ = INT64_MIN;
+  int64_t last_state_recv_utime_ = 0;
   int older_states_in_a_row_ = 0;
   std::vector<float> previous_action_;
   std::unique_ptr<ImageCodec> codec_;
