@@ -8,6 +8,7 @@ msact_add_test(NAME common_unit_test
     message_validation_test.cc
     rate_loop_test.cc
     robot_spec_test.cc
+    seq_tracker_test.cc
     statistics_test.cc
   LIBS msact_common)
 target_compile_definitions(common_unit_test PRIVATE
