@@ -14,7 +14,7 @@ add_library(msact_experiment
   stage_plan.cc)
 target_link_libraries(msact_experiment
   PUBLIC msact_common
-  PRIVATE msact_plot msact_build_info opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json OpenSSL::Crypto
+  PRIVATE msact_stack msact_plot msact_build_info opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json OpenSSL::Crypto
           tomlplusplus::tomlplusplus msact_project_options)
 
 add_executable(msact-experiment main.cc)

@@ -12,12 +12,14 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
 #include "services/common/build_info.h"
 #include "services/common/progress.h"
 #include "services/experiment/child_process.h"
+#include "services/stack/log_tail.h"
 
 namespace msact::experiment {
 
@@ -107,17 +109,13 @@ int64_t TrainingStepsInLog(const std::string& log_path, int64_t run_steps) {
 
 /// The last lines of a log, for an error message.
 std::string LogTail(const std::string& log_path, int lines = 8) {
-  std::ifstream in(log_path);
-  std::vector<std::string> kept;
-  std::string line;
-  while (std::getline(in, line)) {
+  std::istringstream last(stack::ReadLastLines(log_path, lines));
+  std::string text, line;
+  while (std::getline(last, line)) {
     // Progress bars redraw with '\r': keep the last drawing.
     const size_t cr = line.rfind('\r');
-    kept.push_back(cr == std::string::npos ? line : line.substr(cr + 1));
-    if (static_cast<int>(kept.size()) > lines) kept.erase(kept.begin());
+    text += "\n  | " + (cr == std::string::npos ? line : line.substr(cr + 1));
   }
-  std::string text;
-  for (const auto& l : kept) text += "\n  | " + l;
   return text;
 }
 
@@ -403,14 +401,18 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
   last_print_s_ = now;
   const int64_t done = UnitsDone(stage, protocol_);
   const int64_t total = UnitsTotal(stage);
-  // Seconds per unit: this stage's own rate so far, else what earlier stages measured.
+  // Seconds per unit: this stage's own rate so far, else what earlier stages measured. One
+  // read of every stage record serves both the rates and which stages are left.
   std::map<std::string, std::vector<double>> measured;
-  for (const Stage& s : stages_) {
+  std::vector<bool> complete(stages_.size(), false);
+  for (size_t i = 0; i < stages_.size(); ++i) {
+    const fs::path record_path = fs::path(stages_[i].dir) / kRecordFile;
     std::error_code ec;
-    if (!fs::exists(fs::path(s.dir) / kRecordFile, ec)) continue;
-    const json r = ReadJson(fs::path(s.dir) / kRecordFile);
+    if (!fs::exists(record_path, ec)) continue;
+    const json r = ReadJson(record_path);
+    complete[i] = r.value("complete", false);
     if (r.contains("seconds_per_unit")) {
-      measured[RateKey(s)].push_back(r["seconds_per_unit"].get<double>());
+      measured[RateKey(stages_[i])].push_back(r["seconds_per_unit"].get<double>());
     }
   }
   const double own_rate =
@@ -420,8 +422,8 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
     auto it = measured.find(RateKey(s));
     if (it == measured.end() && s.kind == StageKind::kTraining) {
       // Another variant's rate is a rough guess, better than none.
-      for (const auto& [key, rates] : measured) {
-        if (key.rfind("training/", 0) == 0) it = measured.find(key);
+      for (auto other = measured.begin(); other != measured.end(); ++other) {
+        if (other->first.rfind("training/", 0) == 0) it = other;
       }
     }
     if (it == measured.end()) return -1;
@@ -435,12 +437,8 @@ void ExperimentRunner::PrintProgress(const Stage& stage, int64_t done_at_start, 
   bool untimed = stage_eta < 0;
   double experiment_eta = std::max(0.0, stage_eta);
   for (size_t i = stage_index_ + 1; i < stages_.size(); ++i) {
+    if (complete[i]) continue;
     const Stage& s = stages_[i];
-    std::error_code ec;
-    if (fs::exists(fs::path(s.dir) / kRecordFile, ec) &&
-        ReadJson(fs::path(s.dir) / kRecordFile).value("complete", false)) {
-      continue;
-    }
     const double r = rate_of(s);
     if (r > 0) {
       experiment_eta += r * static_cast<double>(UnitsTotal(s));

@@ -336,9 +336,7 @@ void WriteReport(const Protocol& protocol) {
     for (const VariantSpec& v : protocol.variants) {
       LineSeries curve{v.name, {}, {}};
       for (int64_t step : protocol.evaluation.series_steps) {
-        char leaf[32];
-        std::snprintf(leaf, sizeof(leaf), "step_%08lld", static_cast<long long>(step));
-        const EvalFigures f = eval_of(task, v.name, leaf);
+        const EvalFigures f = eval_of(task, v.name, CheckpointDirName(step));
         if (!f.present) continue;
         curve.x.push_back(static_cast<double>(step));
         curve.y.push_back(static_cast<double>(f.successes.back()) / f.episodes);

@@ -24,14 +24,13 @@ std::string Bin(const CommandContext& context, const std::string& name) {
   return (fs::path(context.bin_dir) / name).string();
 }
 
-/// The trainer's checkpoint directory name (trainer.cc).
-std::string StepName(int64_t step) {
+}  // namespace
+
+std::string CheckpointDirName(int64_t step) {
   char name[32];
   std::snprintf(name, sizeof(name), "step_%08lld", static_cast<long long>(step));
   return name;
 }
-
-}  // namespace
 
 const char* StageKindName(StageKind kind) {
   switch (kind) {
@@ -67,7 +66,7 @@ std::vector<Stage> PlanStages(const Protocol& p) {
       e.condition = condition;
       e.checkpoint_step = step;
       e.episodes = episodes;
-      const std::string leaf = step < 0 ? condition : StepName(step);
+      const std::string leaf = step < 0 ? condition : CheckpointDirName(step);
       e.id = "eval " + task + "/" + v.name + "/" + leaf;
       e.dir = (out / "eval" / task / v.name / leaf).string();
       e.input_dir = (out / "train" / task / v.name).string();
@@ -109,7 +108,7 @@ std::vector<Stage> PlanStages(const Protocol& p) {
 std::string EvaluatedCheckpoint(const Stage& stage) {
   const fs::path run(stage.input_dir);
   return (stage.checkpoint_step < 0 ? run / "final"
-                                    : run / "checkpoints" / StepName(stage.checkpoint_step))
+                                    : run / "checkpoints" / CheckpointDirName(stage.checkpoint_step))
       .string();
 }
 

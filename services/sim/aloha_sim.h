@@ -101,6 +101,7 @@ class AlohaSim {
 
   const mjModel* model() const { return model_.get(); }
   mjData* data() { return data_.get(); }
+  const mjData* data() const { return data_.get(); }
   const RobotConfig& robot() const { return robot_; }
 
  private:

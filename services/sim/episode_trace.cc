@@ -43,7 +43,6 @@ EpisodeTracer::EpisodeTracer(LcmNode* node, std::string camera) : camera_(std::m
 }
 
 void EpisodeTracer::BeginEpisode() {
-  utimes_.clear();
   ticks_.clear();
   frames_.clear();
   points_.clear();
@@ -58,16 +57,24 @@ void EpisodeTracer::OnObservation(const AlohaSim& sim, int camera_id, int64_t ob
   height_ = frame.height;
   TracedTick t;
   t.tick = sim.tick();
+  t.observation_utime = observation_utime;
   t.stage = sim.reward_stage();
   const mjModel* m = sim.model();
-  mjData* d = const_cast<AlohaSim&>(sim).data();
+  const mjData* d = sim.data();
+  if (m != finger_geoms_model_) {  // looked up once per scene, not per tick
+    finger_geoms_model_ = m;
+    finger_geoms_.clear();
+    for (const auto& fingers : kFingers) {
+      finger_geoms_.push_back(
+          {mj_name2id(m, mjOBJ_GEOM, fingers[0]), mj_name2id(m, mjOBJ_GEOM, fingers[1])});
+    }
+  }
   auto project = [&](const double* world) {
     const auto px = ProjectToImage(m, d, camera_id, frame.width, frame.height, world);
     return px ? *px : std::array<double, 2>{-1, -1};
   };
   for (const ObjectPose& pose : sim.ObjectPoses()) t.objects_px.push_back(project(pose.data()));
-  for (const auto& fingers : kFingers) {
-    const int a = mj_name2id(m, mjOBJ_GEOM, fingers[0]), b = mj_name2id(m, mjOBJ_GEOM, fingers[1]);
+  for (const auto& [a, b] : finger_geoms_) {
     if (a < 0 || b < 0) continue;
     double middle[3];
     for (int i = 0; i < 3; ++i) middle[i] = 0.5 * (d->geom_xpos[3 * a + i] + d->geom_xpos[3 * b + i]);
@@ -77,7 +84,6 @@ void EpisodeTracer::OnObservation(const AlohaSim& sim, int camera_id, int64_t ob
   last_stage_ = std::max(last_stage_, sim.max_reward_stage());
   last_frame_ = frame;
   last_tick_ = t.tick;
-  utimes_.push_back(observation_utime);
   ticks_.push_back(std::move(t));
 }
 
@@ -95,7 +101,7 @@ void EpisodeTracer::WriteEpisode(const std::string& dir) {
                         {"stage", t.stage},
                         {"objects_px", Pixels(t.objects_px)},
                         {"grippers_px", Pixels(t.grippers_px)}};
-    const auto points = points_.find(utimes_[i]);
+    const auto points = points_.find(t.observation_utime);
     if (points != points_.end()) {
       const attention_points_t& a = points->second;
       for (int c = 0; c < a.num_cameras; ++c) {
@@ -113,7 +119,7 @@ void EpisodeTracer::WriteEpisode(const std::string& dir) {
         }
       }
     }
-    const auto modality = modality_.find(utimes_[i]);
+    const auto modality = modality_.find(t.observation_utime);
     if (modality != modality_.end()) {
       j["intensity"] = modality->second.intensity;
       root["modality_names"] = modality->second.modality_names;

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "msact/attention_points_t.hpp"
@@ -18,6 +19,8 @@ namespace msact::sim {
 /// modality intensity. Pixel coordinates are in the traced camera's image (column, row).
 struct TracedTick {
   int64_t tick = 0;
+  int64_t observation_utime = 0;  ///< [us] the published observation's, which the policy's
+                                  ///< messages name
   int stage = 0;  ///< reward stage at this tick's observation
   std::vector<std::array<double, 2>> objects_px;   ///< task objects' centres
   std::vector<std::array<double, 2>> grippers_px;  ///< left, right: between the fingers
@@ -47,7 +50,6 @@ class EpisodeTracer {
  private:
   std::string camera_;
   int width_ = 0, height_ = 0;
-  std::vector<int64_t> utimes_;
   std::vector<TracedTick> ticks_;
   std::map<int64_t, Image> frames_;  // by tick
   Image last_frame_;
@@ -55,7 +57,8 @@ class EpisodeTracer {
   int last_stage_ = 0;
   std::map<int64_t, attention_points_t> points_;       // by observation utime
   std::map<int64_t, modality_attention_t> modality_;   // by observation utime
-  std::vector<std::string> modality_names_;
+  const mjModel* finger_geoms_model_ = nullptr;
+  std::vector<std::pair<int, int>> finger_geoms_;  ///< per arm, the two finger geoms (-1: none)
 };
 
 }  // namespace msact::sim
