@@ -203,7 +203,16 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
       Image frame;
       for (const auto& camera : layout.camera_names) {
         reader.ReadImageUtime(camera);
-        reader.ReadFrameDropped(camera);
+        const std::vector<uint8_t> dropped = reader.ReadFrameDropped(camera);
+        const int64_t num_dropped = std::count(dropped.begin(), dropped.end(), uint8_t{1});
+        if (ticks > 0 && num_dropped == ticks) {
+          fail("every frame of camera " + camera +
+               " is marked dropped: the episode holds no image of it");
+        } else if (2 * num_dropped > ticks) {
+          fail(std::to_string(num_dropped) + " of " + std::to_string(ticks) + " frames of camera " +
+                   camera + " are marked dropped",
+               false);
+        }
         for (int64_t t = 0; t < ticks; ++t) reader.ReadFrame(camera, t, &frame);
       }
       const QualityReport quality = QualityFromEpisode(reader);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <regex>
 
+#include "services/common/episode_io.h"
 #include "services/common/hdf5_handle.h"
 
 namespace msact {
@@ -40,6 +41,19 @@ int64_t NextEpisodeIndex(const std::string& dir) {
   int64_t next = 0;
   for (const auto& entry : ListEpisodeFiles(dir)) next = std::max(next, entry.index + 1);
   return next;
+}
+
+std::optional<EpisodeImageSize> DatasetImageSize(const std::string& dir) {
+  for (const EpisodeFileEntry& entry : ListEpisodeFiles(dir)) {
+    if (entry.partial) continue;
+    try {
+      const EpisodeReader reader(entry.path);
+      return EpisodeImageSize{reader.layout().image_height, reader.layout().image_width};
+    } catch (const EpisodeFormatError&) {
+      continue;  // verify reports it; the size comes from a file that opens
+    }
+  }
+  return std::nullopt;
 }
 
 std::map<std::string, double> ReadNumericRootAttributes(const std::string& path) {

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,16 @@ std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir);
 /// One above the highest index of any episode file or partial in `dir` (0 for none), so an
 /// interrupted session resumes after its last episode and never overwrites an unrepaired one.
 int64_t NextEpisodeIndex(const std::string& dir);
+
+/// An episode's frame size [px].
+struct EpisodeImageSize {
+  int height_px = 0;
+  int width_px = 0;
+};
+
+/// The frame size of the lowest-numbered finished episode in `dir` that opens, so that a session
+/// continuing a dataset records the size it already holds; nullopt when there is none.
+std::optional<EpisodeImageSize> DatasetImageSize(const std::string& dir);
 
 /// The numeric root attributes of an HDF5 file (quality report, num_ticks, ...), read directly
 /// because EpisodeReader exposes only ACT's own attributes. Bool enums read as 0/1.

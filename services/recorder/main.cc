@@ -6,10 +6,12 @@
 
 #include <iostream>
 
+#include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
 #include "services/common/service_options.h"
 #include "services/common/shutdown.h"
+#include "services/recorder/episode_files.h"
 #include "services/recorder/log_import.h"
 #include "services/recorder/recorder_bench.h"
 #include "services/recorder/recorder_service.h"
@@ -28,6 +30,7 @@ const std::map<std::string, double> kSecondUnits = {{"ms", 1e-3}, {"s", 1}, {"mi
 struct RecorderFlags {
   std::string out_dir;
   std::vector<std::string> cameras{aloha::CameraNames().begin(), aloha::CameraNames().end()};
+  std::string image;  ///< HxW; empty: the size of the episodes in out_dir, else ALOHA's
   std::string storage = "raw";
   int jpeg_quality = 90;
   bool sim = false;
@@ -42,6 +45,9 @@ void AddRecorderFlags(CLI::App* app, RecorderFlags* flags) {
   app->add_option("--cameras", flags->cameras, "camera names (channels CAMERA_<NAME>)")
       ->delimiter(',')
       ->capture_default_str();
+  app->add_option("--image", flags->image,
+                  "frame size HxW of every camera; other sizes are rejected (default: the size "
+                  "of the episodes already in --out, else 480x640)");
   app->add_option("--storage", flags->storage, "raw (ACT's layout) or jpeg (ALOHA's compress)")
       ->check(CLI::IsMember({"raw", "jpeg"}))
       ->capture_default_str();
@@ -67,6 +73,15 @@ RecorderConfig MakeRecorderConfig(const RecorderFlags& flags, const CommonOption
   RecorderConfig config;
   config.out_dir = flags.out_dir;
   config.alignment.camera_names = flags.cameras;
+  if (!flags.image.empty()) {
+    ParseImageSize(flags.image, &config.alignment.image_height_px,
+                   &config.alignment.image_width_px);
+  } else if (const auto size = DatasetImageSize(flags.out_dir)) {
+    config.alignment.image_height_px = size->height_px;
+    config.alignment.image_width_px = size->width_px;
+  }
+  spdlog::info("recording {}x{} frames", config.alignment.image_height_px,
+               config.alignment.image_width_px);
   config.alignment.num_joints = aloha::kNumJoints;
   config.alignment.tick_period_us = aloha::kControlPeriodUs;
   config.alignment.max_frame_age_us = static_cast<int64_t>(flags.max_frame_age_ms * 1000);

@@ -123,7 +123,13 @@ bool Recorder::Start(const EpisodeRequest& request, std::string* error) {
 std::string Recorder::PendingReason() const {
   if (state_ != State::kStartPending) return "";
   std::string missing;
-  for (const auto& name : assembler_.MissingCameras()) missing += (missing.empty() ? "" : ", ") + name;
+  const auto& cameras = config_.alignment.camera_names;
+  for (const std::string& name : assembler_.MissingCameras()) {
+    const int c = static_cast<int>(std::find(cameras.begin(), cameras.end(), name) - cameras.begin());
+    const std::string& rejection = assembler_.last_rejection(c);
+    missing += (missing.empty() ? "" : ", ") + name +
+               (rejection.empty() ? "" : " (its last frame was rejected: " + rejection + ")");
+  }
   return missing.empty() ? "waiting for the next ALOHA_STATE" : "waiting for cameras: " + missing;
 }
 
@@ -134,18 +140,8 @@ void Recorder::OpenEpisode(int64_t first_utime) {
   layout.num_joints = config_.alignment.num_joints;
   layout.storage = config_.storage;
   layout.jpeg_quality = config_.jpeg_quality;
-  layout.image_width = assembler_.camera_width(0);
-  layout.image_height = assembler_.camera_height(0);
-  for (size_t c = 1; c < cameras.size(); ++c) {
-    if (assembler_.camera_width(c) != layout.image_width ||
-        assembler_.camera_height(c) != layout.image_height) {
-      FailEpisode("cameras differ in size: " + cameras[0] + " is " +
-                  std::to_string(layout.image_width) + "x" + std::to_string(layout.image_height) +
-                  ", " + cameras[c] + " is " + std::to_string(assembler_.camera_width(c)) + "x" +
-                  std::to_string(assembler_.camera_height(c)));
-      return;
-    }
-  }
+  layout.image_width = config_.alignment.image_width_px;
+  layout.image_height = config_.alignment.image_height_px;
   try {
     writer_ = std::make_unique<EpisodeWriter>(path_, layout, BaseMetadata());
     writer_->set_flush_interval_ticks(config_.flush_interval_ticks);

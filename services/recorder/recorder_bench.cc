@@ -63,6 +63,8 @@ RecorderBenchResult RunRecorderBench(const RecorderBenchConfig& config, Clock* c
   recorder_config.out_dir = config.out_dir;
   recorder_config.storage = config.storage;
   recorder_config.source = "bench";
+  recorder_config.alignment.image_width_px = config.width;
+  recorder_config.alignment.image_height_px = config.height;
   for (int c = 0; c < config.num_cameras; ++c) {
     recorder_config.alignment.camera_names.push_back(
         c < 4 ? aloha::CameraNames()[c] : "camera_" + std::to_string(c));

@@ -26,6 +26,9 @@ TickAssembler::TickAssembler(const TickAlignmentConfig& config)
       codec_(std::make_unique<ImageCodec>()) {
   if (config_.camera_names.empty()) throw std::invalid_argument("TickAssembler: no cameras");
   if (config_.frame_history < 2) throw std::invalid_argument("TickAssembler: frame_history < 2");
+  if (config_.image_width_px <= 0 || config_.image_height_px <= 0) {
+    throw std::invalid_argument("TickAssembler: image size must be positive");
+  }
 }
 
 std::optional<AssembledTick> TickAssembler::AddState(const arm_state_t& state, int64_t recv_utime,
@@ -104,43 +107,41 @@ bool TickAssembler::AddFrame(int camera_index, const image_t& image, int64_t rec
     throw std::out_of_range("TickAssembler::AddFrame: camera index");
   }
   Camera& camera = cameras_[camera_index];
+  const auto reject = [&](const std::string& reason) {
+    ++camera.counters.invalid;
+    camera.last_rejection = reason;
+    return Reject(error, reason);
+  };
   const bool jpeg_in = image.pixel_format == image_t::PIXEL_FORMAT_JPEG;
   const bool is_jpeg = jpeg_in && !config_.decode_jpeg;
-  int width = image.width, height = image.height;
+  const int width = config_.image_width_px, height = config_.image_height_px;
+  if (image.width != width || image.height != height) {
+    return reject("frame is " + std::to_string(image.height) + "x" + std::to_string(image.width) +
+                  ", the recorder expects " + std::to_string(height) + "x" +
+                  std::to_string(width) + " (--image)");
+  }
   if (jpeg_in) {
     try {
-      // Decoded now when frames are stored raw, so that a corrupt frame is rejected here and
-      // never reaches the writer; otherwise only the header is checked.
+      // The header first, so that a JPEG larger than its message claims is never decoded;
+      // decoded now when frames are stored raw, so that a corrupt frame is rejected here and
+      // never reaches the writer.
+      int jpeg_width = 0, jpeg_height = 0;
+      codec_->ReadJpegSize(image.data.data(), image.data.size(), &jpeg_width, &jpeg_height);
+      if (jpeg_width != width || jpeg_height != height) {
+        return reject("JPEG is " + std::to_string(jpeg_height) + "x" +
+                      std::to_string(jpeg_width) + ", the message says " +
+                      std::to_string(height) + "x" + std::to_string(width));
+      }
       if (config_.decode_jpeg) {
         codec_->DecodeJpeg(image.data.data(), image.data.size(), PixelFormat::kRgb8, &converted_);
-        width = converted_.width;
-        height = converted_.height;
-      } else {
-        width = height = 0;
-        codec_->ReadJpegSize(image.data.data(), image.data.size(), &width, &height);
       }
     } catch (const ImageCodecError& codec_error) {
       // TurboJPEG handles can stay unusable after a failed decode: start a fresh codec.
       codec_ = std::make_unique<ImageCodec>();
-      ++camera.counters.invalid;
-      return Reject(error, std::string("undecodable JPEG: ") + codec_error.what());
-    }
-    if (width != image.width || height != image.height) {
-      ++camera.counters.invalid;
-      return Reject(error, "JPEG is " + std::to_string(width) + "x" + std::to_string(height) +
-                               ", the message says " + std::to_string(image.width) + "x" +
-                               std::to_string(image.height));
+      return reject(std::string("undecodable JPEG: ") + codec_error.what());
     }
   }
-  if (camera.width == 0) {
-    camera.width = width;
-    camera.height = height;
-  } else if (width != camera.width || height != camera.height) {
-    ++camera.counters.invalid;
-    return Reject(error, "frame is " + std::to_string(width) + "x" + std::to_string(height) +
-                             ", the camera's first frame was " + std::to_string(camera.width) +
-                             "x" + std::to_string(camera.height));
-  }
+  camera.last_rejection.clear();
 
   StoredFrame frame;
   frame.capture_utime = image.utime;

@@ -17,6 +17,11 @@ namespace msact {
 /// Alignment rules of the recorder: which frames and which command make up one tick.
 struct TickAlignmentConfig {
   std::vector<std::string> camera_names;  ///< in episode order, e.g. {"top", "front"}
+  /// [px] the size of every camera's frames (ALOHA's 480x640 by default). A frame of another
+  /// size is rejected before it is decoded or copied, so a peer cannot resize the episodes or
+  /// make the recorder decode a huge JPEG.
+  int image_width_px = 640;
+  int image_height_px = 480;
   int num_joints = 14;
   /// [us] nominal tick period of the state source (50 Hz).
   int64_t tick_period_us = 20'000;
@@ -74,7 +79,7 @@ struct AssembledTick {
 /// Per-camera intake counters of a TickAssembler.
 struct CameraIntakeCounters {
   int64_t received = 0;
-  int64_t invalid = 0;  ///< wrong size or format for this camera, undecodable JPEG header
+  int64_t invalid = 0;  ///< not the configured size, undecodable JPEG header
   int64_t late = 0;     ///< arrived after the tick it belonged to was finished
 };
 
@@ -116,9 +121,10 @@ class TickAssembler {
   bool AllCamerasSeen() const;
   /// Names of cameras that have not delivered a frame yet.
   std::vector<std::string> MissingCameras() const;
-  /// Size of a camera's frames [px], learnt from its first frame; 0 before.
-  int camera_width(int camera_index) const { return cameras_[camera_index].width; }
-  int camera_height(int camera_index) const { return cameras_[camera_index].height; }
+  /// Why the camera's most recent frame was rejected; empty when it was accepted (or none came).
+  const std::string& last_rejection(int camera_index) const {
+    return cameras_[camera_index].last_rejection;
+  }
   bool has_pending_tick() const { return pending_.has_value(); }
   const CameraIntakeCounters& camera_counters(int camera_index) const {
     return cameras_[camera_index].counters;
@@ -137,8 +143,7 @@ class TickAssembler {
     std::vector<uint8_t> spare;       // recycled buffer of an evicted frame
     int64_t last_used_utime = INT64_MIN;  // capture utime of the frame the last tick used
     int64_t last_finished_tick_utime = INT64_MIN;
-    int width = 0;
-    int height = 0;
+    std::string last_rejection;
     CameraIntakeCounters counters;
   };
   struct PendingState {

@@ -27,6 +27,8 @@ class DatasetToolsTest : public ::testing::Test {
     RecorderConfig config;
     config.out_dir = dir_.string();
     config.alignment.camera_names = {"top", "front"};
+    config.alignment.image_width_px = kWidth;
+    config.alignment.image_height_px = kHeight;
     Recorder recorder(config);
     ImageCodec codec;
     int64_t k = 0;
@@ -97,6 +99,8 @@ TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
   RecorderConfig config;
   config.out_dir = dir_.string();
   config.alignment.camera_names = {"top", "front"};
+  config.alignment.image_width_px = kWidth;
+  config.alignment.image_height_px = kHeight;
   Recorder recorder(config);
   ImageCodec codec;
   std::string error;
@@ -113,6 +117,42 @@ TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
     recorder.OnCommand(Command(k, utime), utime);
   }
   EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "qpos holds an absurd value"));
+}
+
+// #15.2: an episode whose camera sent one stale frame and nothing else is all "dropped"
+// frames; verify used to call it OK.
+TEST_F(DatasetToolsTest, VerifyRefusesACameraWhoseFramesAreAllDropped) {
+  EXPECT_FALSE(HasFatalIssueAbout("episode_", "marked dropped"));
+  RecorderConfig config;
+  config.out_dir = dir_.string();
+  config.alignment.camera_names = {"top", "front"};
+  config.alignment.image_width_px = kWidth;
+  config.alignment.image_height_px = kHeight;
+  Recorder recorder(config);
+  ImageCodec codec;
+  std::string error;
+  EpisodeRequest request;
+  request.num_ticks = 5;
+  ASSERT_TRUE(recorder.Start(request, &error)) << error;
+  const int64_t first_utime = 1'000'000 + 100 * kPeriodUs;
+  recorder.OnFrame(1, Frame(&codec, 0, 1, "front", kWidth, kHeight, false, first_utime - 1'000'000),
+                   first_utime);
+  for (int64_t k = 100; k < 110; ++k) {
+    const int64_t utime = 1'000'000 + k * kPeriodUs;
+    recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
+    recorder.OnState(State(k, utime), utime);
+    recorder.OnCommand(Command(k, utime), utime);
+  }
+  EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "every frame of camera front is marked dropped"));
+  EXPECT_FALSE(HasFatalIssueAbout("episode_3.hdf5", "camera top"));
+}
+
+TEST_F(DatasetToolsTest, DatasetImageSizeIsTheFirstEpisodesSize) {
+  const std::optional<EpisodeImageSize> size = DatasetImageSize(dir_.string());
+  ASSERT_TRUE(size);
+  EXPECT_EQ(size->height_px, kHeight);
+  EXPECT_EQ(size->width_px, kWidth);
+  EXPECT_FALSE(DatasetImageSize((dir_ / "absent").string()));
 }
 
 TEST_F(DatasetToolsTest, StatsAreActsNormalisationStatistics) {

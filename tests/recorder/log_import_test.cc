@@ -30,6 +30,8 @@ class LogImportTest : public ::testing::Test {
     RecorderConfig config;
     config.out_dir = (dir_ / out).string();
     config.alignment.camera_names = {"top", "front"};
+    config.alignment.image_width_px = kWidth;
+    config.alignment.image_height_px = kHeight;
     return config;
   }
 

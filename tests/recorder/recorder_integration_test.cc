@@ -121,7 +121,8 @@ class RecorderIntegrationTest : public ::testing::Test {
   std::vector<std::string> Recorder(const std::string& mode, const std::string& out,
                                     const std::vector<std::string>& extra = {}) const {
     std::vector<std::string> args = {MSACT_RECORDER_BIN, mode, "--lcm-url", url_, "--out", out,
-                                     "--cameras", "top,front"};
+                                     "--cameras", "top,front", "--image",
+                                     std::to_string(kHeight) + "x" + std::to_string(kWidth)};
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   }
@@ -401,7 +402,7 @@ TEST_F(RecorderIntegrationTest, ImportOfAnLcmLoggerLogEqualsTheLiveRecording) {
   const std::string imported = (dir_ / "imported").string();
   const std::string import_log = (dir_ / "import.log").string();
   ASSERT_EQ(Wait(Spawn({MSACT_RECORDER_BIN, "import", log_file, "--out", imported, "--cameras",
-                        "top,front"},
+                        "top,front", "--image", std::to_string(kHeight) + "x" + std::to_string(kWidth)},
                        {import_log}),
                  30),
             0)

@@ -21,6 +21,8 @@ class RecorderServiceTest : public ::testing::Test {
     RecorderConfig config;
     config.out_dir = dir_.string();
     config.alignment.camera_names = {"top"};
+    config.alignment.image_width_px = 8;
+    config.alignment.image_height_px = 6;
     recorder_ = std::make_unique<Recorder>(config);
     dut_ = std::make_unique<RecorderService>(&node_, recorder_.get());
     node_.Subscribe<recorder_status_t>(kRecorderStatusChannel,

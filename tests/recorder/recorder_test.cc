@@ -34,6 +34,8 @@ class RecorderTest : public ::testing::Test {
     RecorderConfig config;
     config.out_dir = dir_.string();
     config.alignment.camera_names = {"top", "front"};
+    config.alignment.image_width_px = kWidth;
+    config.alignment.image_height_px = kHeight;
     config.storage = storage;
     config.sim = true;
     config.default_task = "transfer_cube";
@@ -122,6 +124,11 @@ TEST_F(RecorderTest, StartWaitsUntilEveryCameraHasSentAFrame) {
   Run(&dut, 0, 4, /*front=*/false);
   EXPECT_EQ(dut.state(), Recorder::State::kStartPending);
   EXPECT_NE(dut.PendingReason().find("front"), std::string::npos) << dut.PendingReason();
+  // A frame of the wrong size does not count as the camera's first, and the reason says why.
+  dut.OnFrame(1, test_traffic::Frame(&codec_, 4, 1, "front", 2, 2, false, Utime(4)), Utime(4));
+  EXPECT_NE(dut.PendingReason().find("front (its last frame was rejected: frame is 2x2"),
+            std::string::npos)
+      << dut.PendingReason();
   Run(&dut, 4, 9);
   ASSERT_EQ(dut.state(), Recorder::State::kIdle);
   EpisodeReader reader(EpisodePath(dir_.string(), 0));

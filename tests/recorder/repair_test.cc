@@ -35,6 +35,8 @@ class RepairTest : public ::testing::Test {
       RecorderConfig config;
       config.out_dir = dir_.string();
       config.alignment.camera_names = {"top", "front"};
+      config.alignment.image_width_px = kWidth;
+      config.alignment.image_height_px = kHeight;
       config.storage = storage;
       config.flush_interval_ticks = 5;
       Recorder recorder(config);

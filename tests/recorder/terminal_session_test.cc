@@ -23,6 +23,8 @@ class TerminalSessionTest : public ::testing::Test {
     RecorderConfig config;
     config.out_dir = dir_.string();
     config.alignment.camera_names = {"top"};
+    config.alignment.image_width_px = 8;
+    config.alignment.image_height_px = 6;
     recorder_ = std::make_unique<Recorder>(config);
     TerminalSession::Config session;
     session.num_episodes = 2;

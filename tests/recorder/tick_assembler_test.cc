@@ -18,6 +18,8 @@ class TickAssemblerTest : public ::testing::Test {
   static TickAlignmentConfig Config() {
     TickAlignmentConfig config;
     config.camera_names = {"top", "front"};
+    config.image_width_px = kWidth;
+    config.image_height_px = kHeight;
     return config;
   }
   static int64_t Utime(int64_t k) { return kT0 + k * kPeriodUs; }
@@ -256,6 +258,40 @@ TEST_F(TickAssemblerTest, ConvertsBgrAndPaddedRowsToPackedRgbAndKeepsJpegBytes) 
   EXPECT_EQ(tick->frames[0].frame->data, rgb);
   EXPECT_TRUE(tick->frames[1].frame->is_jpeg);
   EXPECT_EQ(tick->frames[1].frame->data, JpegPixels(&codec_, 0, 1, kWidth, kHeight));
+}
+
+// #15.2: the first frame from anyone used to fix the camera's size; a 2x2 frame made every later
+// episode 2x2 and all dropped. The size is configured: neither a tiny frame first nor a huge JPEG
+// whose message claims the right size gets in, and the real frames still do.
+TEST_F(TickAssemblerTest, FramesOfAnotherSizeAreRejectedWhicheverArrivesFirst) {
+  std::string error;
+  const image_t tiny = test_traffic::Frame(&codec_, 0, 0, "top", 2, 2, false, Utime(0));
+  EXPECT_FALSE(dut_.AddFrame(0, tiny, 0, &error));
+  EXPECT_NE(error.find("expects " + std::to_string(kHeight) + "x" + std::to_string(kWidth)),
+            std::string::npos)
+      << error;
+  EXPECT_EQ(dut_.last_rejection(0), error);
+
+  image_t huge = test_traffic::Frame(&codec_, 0, 0, "top", kWidth * 50, kHeight * 50, true,
+                                     Utime(0));
+  huge.width = kWidth;  // the message lies about the JPEG inside it
+  huge.height = kHeight;
+  EXPECT_FALSE(dut_.AddFrame(0, huge, 0, &error));
+  EXPECT_NE(error.find("JPEG is " + std::to_string(kHeight * 50)), std::string::npos) << error;
+  EXPECT_EQ(dut_.camera_counters(0).invalid, 2);
+  EXPECT_EQ(dut_.MissingCameras(), (std::vector<std::string>{"top", "front"}));
+
+  for (int64_t k = 0; k < 3; ++k) {
+    Frame(k, 0);
+    Frame(k, 1);
+    State(k);
+  }
+  EXPECT_TRUE(dut_.last_rejection(0).empty());
+  const std::optional<AssembledTick> tick = dut_.Finalize();
+  ASSERT_TRUE(tick);
+  EXPECT_FALSE(tick->frames[0].dropped);
+  EXPECT_EQ(tick->frames[0].frame->width, kWidth);
+  EXPECT_EQ(tick->frames[0].frame->data.size(), static_cast<size_t>(kWidth * kHeight * 3));
 }
 
 }  // namespace

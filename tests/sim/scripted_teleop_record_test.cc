@@ -44,7 +44,7 @@ TEST(ScriptedTeleopRecordTest, RecorderRecordsTheSimLikeTheRealRig) {
   const pid_t sim = SpawnProcess({MSACT_SIM_BINARY, "run", "--lcm-url", url, "--mode", "lockstep",
                            "--cameras", "top", "--image", "48x64", "--log-level", "warn"});
   const pid_t recorder = SpawnProcess({MSACT_RECORDER_BINARY, "--lcm-url", url, "--log-level", "warn",
-                                "run", "--out", out.string(), "--cameras", "top", "--sim",
+                                "run", "--out", out.string(), "--cameras", "top", "--image", "48x64", "--sim",
                                 "--task", "transfer_cube"});
   ASSERT_GT(sim, 0);
   ASSERT_GT(recorder, 0);
