@@ -1,6 +1,8 @@
 #include "services/common/episode_io.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -39,7 +41,6 @@ std::string Hdf5ErrorMessage() {
 namespace {
 
 constexpr int kFormatVersion = 1;
-constexpr int kDefaultFlushIntervalTicks = 50;  // one second at 50 Hz
 constexpr hsize_t kJointChunkTicks = 64;
 constexpr hsize_t kJpegChunkBytes = 1 << 16;
 
@@ -279,7 +280,8 @@ struct EpisodeWriter::Impl {
   ImageCodec codec;
   std::vector<uint8_t> jpeg_buffer;
   int64_t num_ticks = 0;
-  int flush_interval_ticks = kDefaultFlushIntervalTicks;
+  int flush_interval_ticks = 1;  // set by the constructor
+  size_t largest_jpeg_bytes = 0;  // of any frame so far: the JPEG tick size estimate
   bool closed = false;
   bool failed = false;  // a write failed: nothing more is written, not even on destruction
 
@@ -309,10 +311,61 @@ struct EpisodeWriter::Impl {
     for (const auto& [key, value] : m.numbers) ok = ok && WriteNumberAttribute(root, key, value);
     if (!ok) throw EpisodeWriteError("cannot write attributes: " + Hdf5ErrorMessage());
   }
+
+  // [bytes] the next flush interval will add to the file, with room for the HDF5 index and
+  // object headers it rewrites.
+  uint64_t NextIntervalBytes() const {
+    const uint64_t raw_frame = static_cast<uint64_t>(layout.image_height) * layout.image_width * 3;
+    const uint64_t frame = layout.storage == ImageStorage::kRaw ? raw_frame
+                           : largest_jpeg_bytes > 0            ? 2 * largest_jpeg_bytes
+                                                               : raw_frame / 2;
+    const uint64_t tick = layout.camera_names.size() * (frame + 16) + 4 * layout.num_joints * 4 + 8;
+    return tick * flush_interval_ticks * 5 / 4 + (64 << 10);
+  }
+
+  // Allocates the next interval's bytes past the end of the file (FALLOC_FL_KEEP_SIZE: HDF5 sees
+  // no change, its writes land in space already held). File systems without fallocate get a
+  // free-space check instead.
+  void ReserveNextInterval(const std::string& partial) {
+    const uint64_t bytes = NextIntervalBytes();
+    const int fd = ::open(partial.c_str(), O_WRONLY | O_CLOEXEC);
+    if (fd < 0) throw EpisodeWriteError("cannot open to reserve space: " + std::string(std::strerror(errno)));
+    struct stat info {};
+    int result = ::fstat(fd, &info);
+    if (result == 0) result = ::fallocate(fd, FALLOC_FL_KEEP_SIZE, info.st_size, bytes);
+    const int reserve_error = result == 0 ? 0 : errno;
+    // A failed reservation may hold part of the space: give it back to the other writers.
+    if (reserve_error != 0) {
+      ::fallocate(fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, info.st_size, bytes);
+    }
+    ::close(fd);
+    if (reserve_error == EOPNOTSUPP || reserve_error == ENOSYS) {
+      struct statvfs fs {};
+      if (::statvfs(partial.c_str(), &fs) == 0 &&
+          static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize < bytes) {
+        throw EpisodeWriteError(DiskFullMessage(bytes, static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize));
+      }
+    } else if (reserve_error == ENOSPC || reserve_error == EDQUOT) {
+      throw EpisodeWriteError(DiskFullMessage(bytes, FreeBytesAt(partial)));
+    } else if (reserve_error != 0) {
+      throw EpisodeWriteError("cannot reserve space: " + std::string(std::strerror(reserve_error)));
+    }
+  }
+
+  std::string DiskFullMessage(uint64_t needed, uint64_t free) const {
+    return "disk full: the next " + std::to_string(flush_interval_ticks) + " ticks need " +
+           std::to_string(needed >> 10) + " KiB, " + std::to_string(free >> 10) +
+           " KiB free (No space left on device)";
+  }
+
+  static uint64_t FreeBytesAt(const std::string& path) {
+    struct statvfs fs {};
+    return ::statvfs(path.c_str(), &fs) == 0 ? static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize : 0;
+  }
 };
 
 EpisodeWriter::EpisodeWriter(const std::string& path, const EpisodeLayout& layout,
-                             const EpisodeMetadata& metadata)
+                             const EpisodeMetadata& metadata, int flush_interval_ticks)
     : path_(path), impl_(std::make_unique<Impl>()) {
   SilenceHdf5Errors();
   if (layout.num_joints <= 0 || layout.image_height <= 0 || layout.image_width <= 0) {
@@ -320,6 +373,7 @@ EpisodeWriter::EpisodeWriter(const std::string& path, const EpisodeLayout& layou
   }
   impl_->layout = layout;
   impl_->metadata = metadata;
+  impl_->flush_interval_ticks = std::max(1, flush_interval_ticks);
   const std::string partial = partial_path();
   // Closing the file closes every object in it, also after a failed write.
   H5Handle access(H5Pcreate(H5P_FILE_ACCESS));
@@ -372,7 +426,12 @@ EpisodeWriter::EpisodeWriter(const std::string& path, const EpisodeLayout& layou
                                         false);
     }
     impl_->WriteMetadata(metadata, false);
+    impl_->ReserveNextInterval(partial);
   } catch (const EpisodeWriteError& error) {
+    // Nothing recorded yet: no empty .partial is left behind for repair to refuse.
+    impl_->failed = true;
+    impl_->CloseFile();
+    std::remove(partial.c_str());
     throw EpisodeWriteError(partial + ": " + error.what());
   }
 }
@@ -387,10 +446,6 @@ EpisodeWriter::~EpisodeWriter() {
     }
   }
   impl_->CloseFile();
-}
-
-void EpisodeWriter::set_flush_interval_ticks(int ticks) {
-  impl_->flush_interval_ticks = std::max(1, ticks);
 }
 
 int64_t EpisodeWriter::num_ticks() const { return impl_->num_ticks; }
@@ -445,6 +500,7 @@ void EpisodeWriter::Append(const EpisodeTick& tick) {
         }
         impl.images[c].Append(jpeg, jpeg_size);
         jpeg_sizes.push_back(static_cast<float>(jpeg_size));
+        impl.largest_jpeg_bytes = std::max(impl.largest_jpeg_bytes, jpeg_size);
       }
       const uint8_t dropped = frame.dropped ? 1 : 0;
       impl.image_utime[c].Append(&frame.capture_utime, 0);
@@ -473,6 +529,12 @@ void EpisodeWriter::Flush() {
       H5Fflush(impl.file.get(), H5F_SCOPE_LOCAL) < 0) {
     impl.failed = true;
     throw EpisodeWriteError(partial_path() + ": flush failed: " + Hdf5ErrorMessage());
+  }
+  try {
+    impl.ReserveNextInterval(partial_path());
+  } catch (const EpisodeWriteError& error) {
+    impl.failed = true;  // the file is consistent at this flush; nothing more goes into it
+    throw EpisodeWriteError(partial_path() + ": " + error.what());
   }
 }
 

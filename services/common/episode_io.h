@@ -83,9 +83,11 @@ struct EpisodeTick {
 /// crash never leaves a file under the final name that is incomplete. Not thread-safe.
 class EpisodeWriter {
  public:
-  /// Creates `<path>.partial` (overwriting a stale one). @throws EpisodeWriteError.
+  /// Creates `<path>.partial` (overwriting a stale one), flushed every `flush_interval_ticks`
+  /// [ticks]. @throws EpisodeWriteError, and then leaves no file, e.g. when the disk cannot hold
+  /// the first flush interval.
   EpisodeWriter(const std::string& path, const EpisodeLayout& layout,
-                const EpisodeMetadata& metadata);
+                const EpisodeMetadata& metadata, int flush_interval_ticks = 50);
   /// Closes without renaming if Close() was not called: the ".partial" file is left for repair.
   ~EpisodeWriter();
   EpisodeWriter(const EpisodeWriter&) = delete;
@@ -97,6 +99,11 @@ class EpisodeWriter {
 
   /// Writes buffered data to disk and records `num_ticks`, so a later crash loses nothing before
   /// this point. Called automatically every `flush_interval_ticks`.
+  ///
+  /// Then reserves the disk space of the next interval (with a margin) in the file system: a disk
+  /// too full for it fails here, between intervals, instead of part-way through one. A write that
+  /// fails part-way makes HDF5 write index nodes that point at chunks never written, which loses
+  /// the earlier, flushed ticks too. @throws EpisodeWriteError.
   void Flush();
 
   /// Stores extra attributes (e.g. the quality report), flushes, marks the file complete and
@@ -109,7 +116,6 @@ class EpisodeWriter {
   int64_t num_ticks() const;
   const std::string& path() const { return path_; }
   std::string partial_path() const { return path_ + ".partial"; }
-  void set_flush_interval_ticks(int ticks);
 
  private:
   struct Impl;

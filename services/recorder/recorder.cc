@@ -143,8 +143,8 @@ void Recorder::OpenEpisode(int64_t first_utime) {
   layout.image_width = config_.alignment.image_width_px;
   layout.image_height = config_.alignment.image_height_px;
   try {
-    writer_ = std::make_unique<EpisodeWriter>(path_, layout, BaseMetadata());
-    writer_->set_flush_interval_ticks(config_.flush_interval_ticks);
+    writer_ = std::make_unique<EpisodeWriter>(path_, layout, BaseMetadata(),
+                                              config_.flush_interval_ticks);
   } catch (const EpisodeWriteError& write_error) {
     writer_.reset();
     FailEpisode(write_error.what());

@@ -234,8 +234,7 @@ TEST_F(EpisodeIoTest, WriterKilledMidEpisodeLeavesAReadablePartialFile) {
   const pid_t child = fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
-    EpisodeWriter writer(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
-    writer.set_flush_interval_ticks(25);
+    EpisodeWriter writer(path, Layout(ImageStorage::kRaw), EpisodeMetadata{}, 25);
     AppendTicks(&writer, 0, 110);  // flushed at 25, 50, 75, 100
     _exit(0);                      // dies without Close(), like a SIGKILL
   }

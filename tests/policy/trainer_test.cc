@@ -255,8 +255,7 @@ TEST_F(TrainerTest, RefusesDirectoriesWithoutUsableEpisodes) {
   ASSERT_GE(child, 0);
   if (child == 0) {
     EpisodeLayout layout = EpisodeReader((unfinished / "episode_0.hdf5").string()).layout();
-    EpisodeWriter writer((unfinished / "episode_9.hdf5").string(), layout, EpisodeMetadata{});
-    writer.set_flush_interval_ticks(2);
+    EpisodeWriter writer((unfinished / "episode_9.hdf5").string(), layout, EpisodeMetadata{}, 2);
     const std::vector<float> zeros(kJoints, 0.0f);
     const std::vector<uint8_t> pixels(
         static_cast<size_t>(3 * layout.image_height * layout.image_width), 0);

@@ -251,7 +251,7 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   // either way the kernel fails the recorder's writes part-way through an episode.
   const std::string out = (dir_ / "episodes").string();
   fs::create_directories(out);
-  const bool mounted = mount("tmpfs", out.c_str(), "tmpfs", 0, "size=320k") == 0;
+  const bool mounted = mount("tmpfs", out.c_str(), "tmpfs", 0, "size=640k") == 0;
   if (mounted) mount_point_ = out;
   const pid_t publisher = StartPublisher();
   const std::string log = (dir_ / "recorder.log").string();
@@ -280,20 +280,31 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   Stop(publisher);
   Forget(publisher);
 
-  // With space back, the partial is repaired to a valid episode or reported unrepairable; no
-  // file is left that claims to be complete but is not.
+  // #15.4: every tick flushed before the disk filled survives: the partial repairs to all of
+  // them (a write failing part-way through a flush used to leave index nodes pointing at
+  // chunks never written, and repair found no complete tick).
   const std::string partial = EpisodePath(out, 1) + ".partial";
-  if (fs::exists(partial)) {
-    const std::string copy = (dir_ / "episode_1.hdf5.partial").string();
-    fs::copy_file(partial, copy);
-    try {
-      const RepairResult repaired = RepairEpisode(copy);
-      EXPECT_GT(repaired.kept_ticks, 0);
-      ExpectMatchesPublished(repaired.output_path, repaired.kept_ticks);
-    } catch (const RepairError& error) {
-      EXPECT_TRUE(fs::exists(copy)) << error.what();
-    }
-  }
+  ASSERT_TRUE(fs::exists(partial)) << text;
+  const std::string copy = (dir_ / "episode_1.hdf5.partial").string();
+  fs::copy_file(partial, copy);
+  const RepairResult repaired = RepairEpisode(copy);
+  EXPECT_GE(repaired.kept_ticks, 5);
+  EXPECT_EQ(repaired.kept_ticks, repaired.flushed_ticks);
+  ExpectMatchesPublished(repaired.output_path, repaired.kept_ticks);
+  if (!mounted) return;
+
+  // A new episode on the full disk fails at once and leaves no empty .partial behind.
+  const pid_t publisher_again = StartPublisher();
+  EXPECT_EQ(Wait(Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "1s",
+                                                "--countdown", "0", "--flush-ticks", "5"}),
+                       {log}),
+                 30),
+            1);
+  EXPECT_NE(ReadFile(log).find("disk full"), std::string::npos) << ReadFile(log);
+  EXPECT_FALSE(fs::exists(EpisodePath(out, 2) + ".partial"));
+  EXPECT_TRUE(fs::exists(partial));
+  Stop(publisher_again);
+  Forget(publisher_again);
 }
 
 TEST_F(RecorderIntegrationTest, DroppedAndLateFramesAreCountedExactly) {
