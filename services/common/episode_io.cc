@@ -174,6 +174,32 @@ std::vector<hsize_t> DatasetDims(hid_t dataset) {
   return dims;
 }
 
+// A filter (gzip, ...) may shrink real data this much at most; beyond it, rows are claimed that
+// no write ever stored (unallocated chunks read back as fill values).
+constexpr uint64_t kMaxCompressionRatio = 1000;
+
+// The number of leading rows the dataset's allocated storage can hold, so that a reader never
+// allocates for rows a corrupt or hostile file only claims (a 30 KB file claiming 40 million
+// ticks). Rows of zero bytes are all "stored".
+uint64_t StoredRows(hid_t dataset) {
+  const std::vector<hsize_t> dims = DatasetDims(dataset);
+  if (dims.empty()) return 0;
+  H5Handle type(H5Dget_type(dataset));
+  uint64_t row_bytes = H5Tget_size(type.get());
+  for (size_t i = 1; i < dims.size(); ++i) {
+    if (dims[i] != 0 && row_bytes > UINT64_MAX / dims[i]) return 0;
+    row_bytes *= dims[i];
+  }
+  if (row_bytes == 0) return dims[0];
+  H5Handle properties(H5Dget_create_plist(dataset));
+  const bool filtered = H5Pget_nfilters(properties.get()) > 0;
+  const uint64_t storage = H5Dget_storage_size(dataset);
+  const uint64_t capacity =
+      filtered && storage <= UINT64_MAX / kMaxCompressionRatio ? storage * kMaxCompressionRatio
+                                                                : storage;
+  return std::min<uint64_t>(dims[0], capacity / row_bytes);
+}
+
 // One dataset that grows along its first dimension, one row per tick.
 class RowAppender {
  public:
@@ -700,6 +726,19 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
   }
   int64_t ticks = static_cast<int64_t>(qpos_dims[0]);
   impl.layout.num_joints = static_cast<int>(qpos_dims[1]);
+  // Every per-tick dataset must hold the ticks it claims; an unfinished file's count shrinks to
+  // what its storage holds (repair then checks what is really on disk).
+  const auto require_stored = [&](hid_t dataset, const std::string& name) {
+    const uint64_t stored = StoredRows(dataset);
+    if (static_cast<int64_t>(stored) >= ticks) return;
+    if (impl.complete) {
+      impl.Fail("dataset " + name + " claims " + std::to_string(DatasetDims(dataset)[0]) +
+                " ticks but its storage holds at most " + std::to_string(stored) +
+                " (corrupt file)");
+    }
+    ticks = static_cast<int64_t>(stored);
+  };
+  require_stored(qpos.get(), "/observations/qpos");
 
   std::vector<std::string> cameras;
   std::string camera_list;
@@ -739,6 +778,7 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
       }
       ticks = std::min<int64_t>(ticks, dims[0]);
     }
+    require_stored(dataset.get(), check.name);
   }
 
   for (const auto& camera : cameras) {
@@ -763,6 +803,7 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
       }
       ticks = std::min<int64_t>(ticks, dims[0]);
     }
+    require_stored(dataset.get(), name);
     impl.images.push_back(std::move(dataset));
   }
   if (!impl.complete && flushed_ticks >= 0) ticks = std::min<int64_t>(ticks, flushed_ticks);
@@ -777,6 +818,10 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
       std::vector<hsize_t> dims = DatasetDims(dataset.get());
       if (dims.size() != 2 || dims[0] != cameras.size() || static_cast<int64_t>(dims[1]) < ticks) {
         impl.Fail("dataset /compress_len must be (num_cameras, T)");
+      }
+      if (StoredRows(dataset.get()) < dims[0]) {
+        impl.Fail("dataset /compress_len claims " + std::to_string(dims[1]) +
+                  " ticks that its storage does not hold (corrupt file)");
       }
       std::vector<float> all(dims[0] * dims[1]);
       if (H5Dread(dataset.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0) {

@@ -229,6 +229,65 @@ TEST_F(EpisodeIoTest, TruncatedFileIsReportedWithItsName) {
   EXPECT_THROW(EpisodeReader(Path("not_hdf5.hdf5")), EpisodeFormatError);
 }
 
+// #15.9: a 30 KB file whose datasets claim 40 million ticks (extents grown, no data written)
+// made verify allocate 2.2 GB and read for minutes, and train die of bad_alloc. The reader
+// now compares every claim with the storage behind it before allocating anything.
+TEST_F(EpisodeIoTest, HugeClaimedTickCountsAreRefusedBeforeAllocating) {
+  constexpr hsize_t kClaimedTicks = 40'000'000;
+  for (const bool complete : {true, false}) {
+    const std::string path = Path(complete ? "episode_0.hdf5" : "episode_1.hdf5");
+    std::string written;
+    {
+      EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
+      AppendTicks(&dut, 0, 3);
+      dut.Close();
+      written = path;
+    }
+    {
+      H5Handle file(H5Fopen(written.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
+      ASSERT_TRUE(file.valid());
+      for (const char* name :
+           {"/observations/qpos", "/observations/qvel", "/observations/effort", "/action",
+            "/observations/utime", "/observations/images/top", "/observations/images/front",
+            "/observations/image_utime/top", "/observations/image_utime/front",
+            "/observations/frame_dropped/top", "/observations/frame_dropped/front"}) {
+        H5Handle dataset(H5Dopen2(file.get(), name, H5P_DEFAULT));
+        ASSERT_TRUE(dataset.valid()) << name;
+        H5Handle space(H5Dget_space(dataset.get()));
+        std::vector<hsize_t> dims(H5Sget_simple_extent_ndims(space.get()));
+        H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+        dims[0] = kClaimedTicks;
+        ASSERT_GE(H5Dset_extent(dataset.get(), dims.data()), 0) << name;
+      }
+      const int64_t claimed = kClaimedTicks;
+      H5Handle attribute(H5Aopen(file.get(), "num_ticks", H5P_DEFAULT));
+      ASSERT_GE(H5Awrite(attribute.get(), H5T_NATIVE_INT64, &claimed), 0);
+      const uint8_t complete_flag = complete ? 1 : 0;
+      H5Handle complete_attribute(H5Aopen(file.get(), "msact_complete", H5P_DEFAULT));
+      H5Handle type(H5Aget_type(complete_attribute.get()));
+      ASSERT_GE(H5Awrite(complete_attribute.get(), type.get(), &complete_flag), 0);
+    }
+    ASSERT_LT(fs::file_size(written), 1u << 20) << "the corrupt file stays small";
+    if (complete) {
+      try {
+        EpisodeReader reader(written);
+        FAIL() << "opened a file claiming " << reader.num_ticks() << " ticks";
+      } catch (const EpisodeFormatError& error) {
+        EXPECT_NE(std::string(error.what()).find("claims 40000000 ticks"), std::string::npos)
+            << error.what();
+      }
+    } else {
+      // Unfinished: the count shrinks to what is stored, and those ticks still read.
+      EpisodeReader reader(written);
+      EXPECT_LE(reader.num_ticks(), 64);
+      EXPECT_GE(reader.num_ticks(), 3);
+      Image frame;
+      reader.ReadFrame("top", 2, &frame);
+      EXPECT_EQ(frame.data, Frame(2, 0).data);
+    }
+  }
+}
+
 TEST_F(EpisodeIoTest, WriterKilledMidEpisodeLeavesAReadablePartialFile) {
   const std::string path = Path("episode_4.hdf5");
   const pid_t child = fork();
