@@ -256,6 +256,8 @@ void ArmBridge::Tick() {
 
   ReadArms();
   if (ready_) RecoverArms();
+  // The watchdog before the state, so that the state published now already says HOLDING.
+  if (ready_ && options_.mode == BridgeMode::kFollower) UpdateHold(tick_seq_ + 1);
   PublishStates();
   chunks_.Prune(tick_seq_);
 
@@ -295,28 +297,38 @@ void ArmBridge::Tick() {
   if (stats_.ticks % kMetricsEveryTicks == 1) UpdateMetrics();
 }
 
-std::optional<JointVector> ArmBridge::FollowerTarget() {
+void ArmBridge::UpdateHold(int64_t seq) {
   const int64_t now = clock_->NowUtime();
   // A chunk is a plan for its whole length: while it covers this tick, it counts as input
   // (ACT executes a chunk open-loop when the policy queries only every K steps).
-  if (chunk_is_newest_ && chunks_.TargetFor(tick_seq_)) watchdog_.Feed(now);
-  if (watchdog_.Expired(now)) {
-    if (!holding_) {
-      holding_ = true;
-      ++stats_.holds;
-      hold_target_ = options_.hold_mode == HoldMode::kCurrentPosition ? FollowerCommandUnits()
-                                                                      : limiter_.last_goal();
-      spdlog::warn(
-          "no valid command for {} ms (limit {} ms): holding the {}", watchdog_.Age(now) / 1000,
-          watchdog_.limit_us() / 1000,
-          options_.hold_mode == HoldMode::kCurrentPosition ? "current position" : "last goal");
-    }
+  if (chunk_is_newest_ && chunks_.TargetFor(seq)) watchdog_.Feed(now);
+  const bool expired = watchdog_.Expired(now);
+  if (expired == holding_) return;
+  holding_ = expired;
+  if (holding_) {
+    ++stats_.holds;
+    hold_target_ = options_.hold_mode == HoldMode::kCurrentPosition ? FollowerCommandUnits()
+                                                                    : limiter_.last_goal();
+    spdlog::warn(
+        "no valid command for {} ms (limit {} ms): holding the {}", watchdog_.Age(now) / 1000,
+        watchdog_.limit_us() / 1000,
+        options_.hold_mode == HoldMode::kCurrentPosition ? "current position" : "last goal");
+  } else {
+    spdlog::info("valid commands again: resuming");
+    hold_target_.reset();
+  }
+  // Operators watch the heartbeat: a hold shows there at once, not at the next 1 Hz beat.
+  node_->SetMetric("holding", holding_ ? 1.0 : 0.0);
+  ReportServiceState();
+  node_->PublishHeartbeat();
+}
+
+std::optional<JointVector> ArmBridge::FollowerTarget() {
+  UpdateHold(tick_seq_);
+  if (holding_) {
     if (!hold_target_) hold_target_ = limiter_.last_goal();
     return hold_target_;
   }
-  if (holding_) spdlog::info("valid commands again: resuming");
-  holding_ = false;
-  hold_target_.reset();
   if (chunk_is_newest_) return chunks_.TargetFor(tick_seq_);
   return command_target_;
 }
@@ -619,9 +631,14 @@ void ArmBridge::UpdateMetrics() {
   node_->SetMetric("bus_cycle_p99_us", s.bus_cycle_p99_us);
   node_->SetMetric("command_latency_p50_us", s.command_latency_p50_us);
   node_->SetMetric("command_latency_p99_us", s.command_latency_p99_us);
+  faults_ = faults;
+  ReportServiceState();
+}
+
+void ArmBridge::ReportServiceState() {
   if (!ready_) return;
-  if (faulted > 0) {
-    node_->SetState(service_heartbeat_t::STATE_DEGRADED, faults);
+  if (!faults_.empty()) {
+    node_->SetState(service_heartbeat_t::STATE_DEGRADED, faults_);
   } else if (holding_ && watchdog_.ever_fed() && options_.mode == BridgeMode::kFollower) {
     node_->SetState(
         service_heartbeat_t::STATE_DEGRADED,

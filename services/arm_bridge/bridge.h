@@ -50,7 +50,9 @@ struct BridgeOptions {
   bool accept_chunks = false;
   ChunkExecutorOptions chunks;
   MotionLimits limits;
-  int64_t watchdog_us = 200'000;  ///< [us] no valid command this long -> hold
+  /// [us] no valid command this long -> hold. 60 ms (three 50 Hz commands missed) keeps the
+  /// first HOLDING state within 80 ms of the last command.
+  int64_t watchdog_us = 60'000;
   HoldMode hold_mode = HoldMode::kLastGoal;
   std::string teleop_source = "teleop";
   /// Start-up: move to the start pose (grippers to rest) slowly; shut-down: to the safe pose,
@@ -136,7 +138,12 @@ class ArmBridge {
   void PublishStates();
   void OnCommand(const arm_command_t& msg, const ReceiveInfo& info);
   void OnChunk(const action_chunk_t& msg, const ReceiveInfo& info);
+  /// Evaluates the watchdog for the tick of state `seq` (a chunk covering it feeds it); on a
+  /// change to or from holding, logs it and publishes the heartbeat at once.
+  void UpdateHold(int64_t seq);
   std::optional<JointVector> FollowerTarget();
+  /// Sets the heartbeat state from faults and the hold.
+  void ReportServiceState();
   void WriteFollowers(const JointVector& target);
   /// Writes a just-accepted command or chunk at once (unless the last write was too recent).
   void WriteNewInput();
@@ -190,6 +197,7 @@ class ArmBridge {
   Window ages_us_;
   std::array<int64_t, 4> next_recovery_ns_{};
   std::string phase_detail_;  // status detail while not ready (ceremonies)
+  std::string faults_;        // of the arms, as of the last UpdateMetrics
 };
 
 }  // namespace msact

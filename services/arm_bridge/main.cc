@@ -5,6 +5,7 @@
 #include "services/arm_bridge/app.h"
 #include "services/arm_bridge/benchmark.h"
 #include "services/common/logging.h"
+#include "services/common/service_options.h"
 
 namespace {
 
@@ -37,11 +38,11 @@ void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::strin
       ->capture_default_str();
   run->add_option("--command-max-age-ms", b.filter.max_age_us,
                   "commands older than this are stale (0: no check; hosts need synced clocks)")
-      ->transform([](std::string v) { return std::to_string(std::stoll(v) * 1000); });
+      ->transform(MillisecondsToMicroseconds());
   run->add_option("--watchdog-ms", b.watchdog_us,
                   "no valid command this long: hold (the arms have no brakes, so they hold, "
                   "never go limp)")
-      ->transform([](std::string v) { return std::to_string(std::stoll(v) * 1000); });
+      ->transform(MillisecondsToMicroseconds());
   run->add_option("--hold", *hold, "what a hold keeps: last_goal or current_position")
       ->capture_default_str();
   run->add_option("--max-step-rad", b.limits.max_step_rad,

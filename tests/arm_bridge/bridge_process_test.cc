@@ -158,5 +158,16 @@ TEST_F(BridgeProcessTest, AMissingAdapterFailsWithOneClearLine) {
   EXPECT_EQ(WaitExit(bridge, 10.0), 1);
 }
 
+// #15.7: a malformed duration flag is a clear error and exit code, not std::terminate.
+TEST_F(BridgeProcessTest, AMalformedWatchdogFlagIsAFlagErrorNotAnAbort) {
+  for (const char* value : {"abc", "12x", "-5", "99999999999999999999"}) {
+    const pid_t bridge = Spawn({MSACT_ARM_BRIDGE, "--lcm-url", "memq://", "run", "--bus",
+                                "emulated", "--watchdog-ms", value});
+    ASSERT_GT(bridge, 0);
+    const int status = WaitExit(bridge, 10.0);
+    EXPECT_GT(status, 0) << value << ": killed by a signal or accepted";
+  }
+}
+
 }  // namespace
 }  // namespace msact

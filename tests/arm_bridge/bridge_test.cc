@@ -147,6 +147,32 @@ TEST_F(BridgeTest, WatchdogHoldsWhenCommandsStopAndResumes) {
   EXPECT_NEAR(states_.back().position[kLeftWaist], target[kLeftWaist], 0.01);
 }
 
+// #15.7: at the default setting the arms hold, and ALOHA_STATE and the heartbeat say so, within
+// 100 ms (five 50 Hz states) of the last command; it took 221-243 ms (the state was published
+// before the watchdog was evaluated, and the heartbeat waited for the 1 Hz metrics).
+TEST_F(BridgeTest, TheDefaultWatchdogReportsHoldingWithinFiveTicksOfTheLastCommand) {
+  Start();
+  JointVector target = Pose();
+  target[kLeftWaist] += 0.1;
+  RunTicks(20, [&](int) { Send(Command(target)); });
+  ASSERT_EQ(+states_.back().status, +arm_state_t::STATUS_OK);
+  const size_t last_commanded = states_.size();
+  RunTicks(5);
+  size_t first_holding = states_.size();
+  for (size_t i = last_commanded; i < states_.size(); ++i) {
+    if (states_[i].status == arm_state_t::STATUS_HOLDING) {
+      first_holding = i;
+      break;
+    }
+  }
+  ASSERT_LT(first_holding, states_.size()) << "no HOLDING state within 5 ticks (100 ms)";
+  EXPECT_GE(first_holding - last_commanded, 2u) << "two missed commands are not yet a hold";
+  EXPECT_TRUE(dut_->holding());
+  const service_heartbeat_t beat = Heartbeat();  // no UpdateMetrics: the hold itself updates it
+  EXPECT_EQ(+beat.state, +service_heartbeat_t::STATE_DEGRADED) << beat.state_detail;
+  EXPECT_EQ(MetricOf(beat, "holding"), 1);
+}
+
 TEST_F(BridgeTest, HoldAtCurrentPositionStopsAMoveHalfway) {
   options_.watchdog_us = 60'000;
   options_.hold_mode = HoldMode::kCurrentPosition;
