@@ -520,21 +520,12 @@ void ArmBridge::Start() {
 }
 
 void ArmBridge::Run(const std::function<bool()>& should_stop) {
-  const int64_t period_ns = aloha::kControlPeriodUs * 1000;
   RateLoop loop(aloha::kControlPeriodUs, clock_);
-  const int64_t start_ns = clock_->MonotonicNs();
   loop.Start();
   while (!ShutdownRequested() && !(should_stop && should_stop())) {
-    const int64_t tick = loop.Wait();
+    // Between ticks: LCM, also after a tick that overran.
+    loop.WaitHandling([this](int timeout_ms) { node_->HandleFor(timeout_ms); });
     Tick();
-    // Between ticks: LCM, until a millisecond before the next deadline (RateLoop sleeps the
-    // rest precisely).
-    const int64_t next_deadline_ns = start_ns + (tick + 2) * period_ns;
-    while (!ShutdownRequested()) {
-      const int64_t left_ms = (next_deadline_ns - clock_->MonotonicNs()) / 1'000'000 - 1;
-      if (left_ms <= 0) break;
-      node_->HandleFor(static_cast<int>(left_ms));
-    }
   }
 }
 

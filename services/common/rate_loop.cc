@@ -63,6 +63,18 @@ int64_t RateLoop::Wait() {
   return tick_++;
 }
 
+int64_t RateLoop::WaitHandling(const std::function<void(int timeout_ms)>& handle) {
+  bool handled = false;
+  for (;;) {
+    const int64_t left_ms = (next_deadline_ns_ - clock_->MonotonicNs()) / 1'000'000 - 1;
+    if (left_ms <= 0) break;
+    handle(static_cast<int>(left_ms));
+    handled = true;
+  }
+  if (!handled) handle(0);
+  return Wait();
+}
+
 RateLoopStats RateLoop::stats() const {
   RateLoopStats stats = stats_;
   const int64_t intervals = stats.ticks - 1;

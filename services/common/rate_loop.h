@@ -2,6 +2,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "services/common/clock.h"
@@ -36,6 +37,11 @@ class RateLoop {
   void StartAt(int64_t first_deadline_ns);
   /// Sleeps until the next deadline, records statistics, and returns the tick index.
   int64_t Wait();
+  /// Wait(), spending the time before the deadline in `handle(timeout_ms)` (e.g.
+  /// LcmNode::HandleFor) up to a millisecond before it, then sleeping the rest precisely.
+  /// `handle` runs at least once, with timeout 0 after an overrun, so that a loop whose work
+  /// outlasts its period still takes its input every tick.
+  int64_t WaitHandling(const std::function<void(int timeout_ms)>& handle);
 
   RateLoopStats stats() const;
   void ResetStats();

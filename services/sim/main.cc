@@ -29,6 +29,7 @@ struct Flags {
   std::string task = "transfer_cube";
   std::string scene;
   std::vector<std::string> cameras = {"top"};
+  int msaa_samples = -1;
   std::string image = "480x640";
   bool jpeg = false;
   std::string mode = "realtime";
@@ -63,6 +64,7 @@ SimServiceConfig ServiceConfig(const Flags& f) {
   c.scene_file = f.scene;
   c.cameras = f.cameras;
   ParseImageFlag(f.image, &c.image_height_px, &c.image_width_px);
+  c.msaa_samples = f.msaa_samples;
   c.jpeg = f.jpeg;
   c.mode = ParseStepMode(f.mode);
   c.lockstep_timeout_us = f.lockstep_timeout_ms * 1000;
@@ -89,6 +91,7 @@ int RecordScripted(const Flags& f) {
   c.task = ParseTaskId(f.task);
   c.cameras = f.cameras;
   ParseImageFlag(f.image, &c.image_height_px, &c.image_width_px);
+  c.msaa_samples = f.msaa_samples;
   c.storage = f.jpeg ? ImageStorage::kJpeg : ImageStorage::kRaw;
   c.episode_ticks = f.episode_ticks;
   std::filesystem::create_directories(f.out_dir);
@@ -184,6 +187,10 @@ int main(int argc, char** argv) {
         ->delimiter(',')
         ->capture_default_str();
     cmd->add_option("--image", f.image, "image size HEIGHTxWIDTH")->capture_default_str();
+    cmd->add_option("--msaa", f.msaa_samples,
+                    "anti-aliasing samples per pixel (default: the scene's; 0 renders ACT's "
+                    "scene about 2.5x faster on a CPU)")
+        ->check(CLI::Range(0, 16));
     cmd->add_flag("--jpeg", f.jpeg, "JPEG images instead of raw RGB");
     cmd->add_option("--seed", f.seed, "first episode seed")->capture_default_str();
   };
@@ -239,7 +246,18 @@ int main(int argc, char** argv) {
   teleop->add_flag("--control-recorder", f.control_recorder,
                    "send RECORDER_CONTROL start/stop around each episode");
   CLI::App* bench = app.add_subcommand("bench", "print physics, rendering and scripted figures");
-  bench->add_option("--seeds", f.bench_seeds, "scripted episodes per task")->capture_default_str();
+  bench->add_option("--seeds", f.bench_seeds, "scripted episodes per task (0: none)")
+      ->capture_default_str();
+  std::vector<std::string> bench_scenes;
+  bench->add_option("--scene", bench_scenes,
+                    "also measure these MJCF files (e.g. ACT's bimanual_viperx_transfer_cube.xml)")
+      ->check(CLI::ExistingFile);
+  bench->add_option("--cameras", f.cameras, "cameras rendered each tick")
+      ->delimiter(',')
+      ->capture_default_str();
+  bench->add_option("--image", f.image, "image size HEIGHTxWIDTH")->capture_default_str();
+  bench->add_option("--msaa", f.msaa_samples, "anti-aliasing samples (default: each scene's)")
+      ->check(CLI::Range(0, 16));
   CLI11_PARSE(app, argc, argv);
 
   return msact::RunMain("msact-sim", [&] {
@@ -255,6 +273,12 @@ int main(int argc, char** argv) {
           msact::LoadRobotConfig(f.common), &node);
       return dut.Run();
     }
-    return RunBenchmarks(f.bench_seeds);
+    BenchConfig bench_config;
+    bench_config.scene_files = bench_scenes;
+    bench_config.cameras = f.cameras;
+    ParseImageFlag(f.image, &bench_config.image_height_px, &bench_config.image_width_px);
+    bench_config.scripted_seeds = f.bench_seeds;
+    bench_config.msaa_samples = f.msaa_samples;
+    return RunBenchmarks(bench_config);
   });
 }

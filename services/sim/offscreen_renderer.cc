@@ -3,7 +3,9 @@
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 
+#include <algorithm>
 #include <cstring>
+#include <memory>
 #include <string>
 
 namespace msact::sim {
@@ -22,7 +24,12 @@ EGLDisplay OpenSurfacelessDisplay() {
 
 }  // namespace
 
-OffscreenRenderer::OffscreenRenderer(const mjModel* model) : model_(model) {
+OffscreenRenderer::OffscreenRenderer(const mjModel* model, int max_width_px, int max_height_px,
+                                     int msaa_samples)
+    : model_(model) {
+  if (max_width_px <= 0 || max_height_px <= 0) {
+    throw std::invalid_argument("OffscreenRenderer: the image size must be positive");
+  }
   EGLDisplay display = OpenSurfacelessDisplay();
   EGLint major = 0, minor = 0;
   if (display == EGL_NO_DISPLAY || eglInitialize(display, &major, &minor) != EGL_TRUE) {
@@ -52,7 +59,19 @@ OffscreenRenderer::OffscreenRenderer(const mjModel* model) : model_(model) {
   mjv_defaultOption(&option_);
   mjr_defaultContext(&context_);
   mjv_makeScene(model_, &scene_, 2000);
-  mjr_makeContext(model_, &context_, mjFONTSCALE_100);
+  // The GL context reads its buffer and shadow sizes from the model: give it a copy sized to
+  // the images (the model itself is not ours to change).
+  std::unique_ptr<mjModel, void (*)(mjModel*)> sized(mj_copyModel(nullptr, model_), mj_deleteModel);
+  if (!sized) throw RenderError("MuJoCo: cannot copy the model for rendering");
+  const int model_width = std::max(1, model_->vis.global.offwidth);
+  const int model_shadow = model_->vis.quality.shadowsize;
+  int shadow = 256;
+  while (shadow < static_cast<int64_t>(model_shadow) * max_width_px / model_width) shadow *= 2;
+  sized->vis.quality.shadowsize = std::min(shadow, model_shadow);
+  sized->vis.global.offwidth = max_width_px;
+  sized->vis.global.offheight = max_height_px;
+  if (msaa_samples >= 0) sized->vis.quality.offsamples = msaa_samples;
+  mjr_makeContext(sized.get(), &context_, mjFONTSCALE_100);
   if (context_.offFBO == 0) throw RenderError("MuJoCo: no offscreen framebuffer");
   mjr_setBuffer(mjFB_OFFSCREEN, &context_);
 }

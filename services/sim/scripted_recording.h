@@ -18,6 +18,7 @@ struct ScriptedRecordingConfig {
   std::vector<std::string> cameras = {"top"};
   int image_width_px = 640;
   int image_height_px = 480;
+  int msaa_samples = -1;  ///< anti-aliasing samples; -1: the scene's own
   ImageStorage storage = ImageStorage::kRaw;
   int episode_ticks = ScriptedTrajectory::kEpisodeTicks;
 };

@@ -28,7 +28,12 @@ const char* StepModeName(StepMode mode) {
 
 SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot, LcmNode* node,
                        Clock* clock)
-    : config_(config), robot_(robot), node_(node), clock_(clock), mode_(config.mode) {
+    : config_(config),
+      robot_(robot),
+      node_(node),
+      clock_(clock),
+      mode_(config.mode),
+      realtime_loop_(aloha::kControlPeriodUs, clock) {
   if (config.image_width_px <= 0 || config.image_height_px <= 0) {
     throw std::invalid_argument("image size must be positive");
   }
@@ -56,7 +61,10 @@ void SimService::BuildSim(TaskId task) {
     camera_ids_.push_back(id);
     camera_channels_.push_back(aloha::CameraChannel(name));
   }
-  if (!camera_ids_.empty()) renderer_ = std::make_unique<OffscreenRenderer>(sim_->model());
+  if (!camera_ids_.empty()) {
+    renderer_ = std::make_unique<OffscreenRenderer>(sim_->model(), config_.image_width_px,
+                                                    config_.image_height_px, config_.msaa_samples);
+  }
   config_.task = task;
 }
 
@@ -68,7 +76,7 @@ void SimService::Reset(TaskId task, uint64_t seed) {
   pending_command_.reset();
   episode_held_ticks_ = 0;
   last_tick_held_ = false;
-  next_tick_ns_ = clock_->MonotonicNs();
+  realtime_loop_.Start();
   episode_start_utime_ =
       std::max(clock_->NowUtime(), last_capture_utime_ + aloha::kControlPeriodUs);
 }
@@ -184,7 +192,6 @@ TickReport SimService::RunTick() {
   pending_command_.reset();
   PublishObservation();
   TickReport report;
-  const int64_t period_ns = aloha::kControlPeriodUs * 1000;
   switch (mode_) {
     case StepMode::kLockstep: {
       const int64_t deadline = observation_publish_ns_ + config_.lockstep_timeout_us * 1000;
@@ -195,19 +202,11 @@ TickReport SimService::RunTick() {
       }
       break;
     }
-    case StepMode::kRealtime: {
-      next_tick_ns_ += period_ns;
-      // Overran (slow rendering, a reset): go on at once, and restart the schedule from now
-      // instead of bursting to catch up.
-      if (next_tick_ns_ < clock_->MonotonicNs()) next_tick_ns_ = clock_->MonotonicNs();
-      while (!ShutdownRequested()) {
-        const int64_t left_ns = next_tick_ns_ - clock_->MonotonicNs();
-        if (left_ns <= 0) break;
-        node_->HandleFor(static_cast<int>(left_ns / 1'000'000));
-        if (left_ns < 1'000'000) clock_->SleepUntilNs(next_tick_ns_);
-      }
+    case StepMode::kRealtime:
+      // After an overrun (slow rendering, a reset) the loop goes on at once, without bursting
+      // to catch up, and still takes the commands and controls that arrived.
+      realtime_loop_.WaitHandling([this](int timeout_ms) { node_->HandleFor(timeout_ms); });
       break;
-    }
     case StepMode::kFast:
       node_->HandleFor(0);
       break;
@@ -230,6 +229,15 @@ TickReport SimService::RunTick() {
 }
 
 void SimService::UpdateMetrics() {
+  const int64_t now_ns = clock_->MonotonicNs();
+  ++rate_window_ticks_;
+  if (rate_window_start_ns_ == 0) rate_window_start_ns_ = now_ns;
+  if (now_ns - rate_window_start_ns_ >= 1'000'000'000) {
+    node_->SetMetric("tick_rate_hz", rate_window_ticks_ * 1e9 / (now_ns - rate_window_start_ns_));
+    node_->SetMetric("tick_overruns", static_cast<double>(realtime_loop_.stats().overruns));
+    rate_window_start_ns_ = now_ns;
+    rate_window_ticks_ = 0;
+  }
   node_->SetMetric("tick", static_cast<double>(sim_->tick()));
   node_->SetMetric("held_ticks", static_cast<double>(held_ticks_));
   node_->SetMetric("rejected_commands", static_cast<double>(rejected_commands_));

@@ -14,6 +14,7 @@
 #include "services/common/clock.h"
 #include "services/common/image_codec.h"
 #include "services/common/lcm_node.h"
+#include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
 #include "services/sim/aloha_sim.h"
 #include "services/sim/episode_trace.h"
@@ -34,6 +35,7 @@ struct SimServiceConfig {
   std::vector<std::string> cameras = {"top"};  ///< rig names: top, front, left_wrist, right_wrist
   int image_width_px = 640;
   int image_height_px = 480;
+  int msaa_samples = -1;  ///< anti-aliasing samples; -1: the scene's own (OffscreenRenderer)
   bool jpeg = false;  ///< publish JPEG instead of raw RGB8
   int jpeg_quality = 90;
   StepMode mode = StepMode::kRealtime;
@@ -56,7 +58,8 @@ struct TickReport {
 /// CAMERA_<NAME> (image_t), ALOHA_STATE (arm_state_t, the 14-joint ACT layout) and
 /// SIM_TASK_STATUS, then advances according to the step mode:
 ///  - realtime: on a 50 Hz wall clock, applying the newest valid command (holding the last one
-///    when none arrives);
+///    when none arrives); LCM is handled every tick, also when rendering outlasts the period
+///    (the heartbeat counts those overruns and reports the achieved rate);
 ///  - lockstep: only when the command answering this tick (observation_seq = this tick's state
 ///    seq) arrives, or after lockstep_timeout_us, holding the last command;
 ///  - fast: at once, applying whatever valid command has arrived.
@@ -128,7 +131,10 @@ class SimService {
   int64_t observation_publish_ns_ = 0;
   int64_t command_arrival_ns_ = 0;
   std::optional<sim_control_t> pending_reset_;
-  int64_t next_tick_ns_ = 0;
+  RateLoop realtime_loop_;  // the 50 Hz schedule of realtime mode, restarted by Reset
+  // Achieved tick rate over the last second (every mode), for the heartbeat.
+  int64_t rate_window_start_ns_ = 0;
+  int64_t rate_window_ticks_ = 0;
   int64_t episode_start_utime_ = 0;  // [us] sim time origin of the episode (lockstep, fast)
   int64_t last_capture_utime_ = 0;   // [us] keeps published utimes increasing across resets
   int64_t held_ticks_ = 0;

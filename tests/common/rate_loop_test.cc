@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 namespace msact {
 namespace {
 
@@ -39,6 +41,26 @@ TEST(RateLoopTest, ReportsOverrunsAndSkipsMissedDeadlines) {
   EXPECT_GT(stats.mean_period_us, kPeriodUs);
   EXPECT_NEAR(stats.max_abs_jitter_us, 45000 - kPeriodUs, 1.0);
   EXPECT_GT(stats.p99_abs_jitter_us, 0);
+}
+
+TEST(RateLoopTest, WaitHandlingHandlesUntilJustBeforeTheDeadlineAndAlsoAfterAnOverrun) {
+  FakeClock clock;
+  RateLoop dut(kPeriodUs, &clock);
+  dut.Start();
+  std::vector<int> timeouts_ms;
+  const auto handle = [&](int timeout_ms) {
+    timeouts_ms.push_back(timeout_ms);
+    clock.AdvanceNs(timeout_ms * 1'000'000LL);  // nothing arrived: the handler waited it out
+  };
+  EXPECT_EQ(dut.WaitHandling(handle), 0);
+  EXPECT_EQ(timeouts_ms, std::vector<int>{19}) << "the last millisecond is slept precisely";
+  EXPECT_EQ(clock.MonotonicNs(), 20'000'000);
+
+  timeouts_ms.clear();
+  clock.AdvanceNs(30'000'000);  // the work overran the next deadline
+  EXPECT_EQ(dut.WaitHandling(handle), 1);
+  EXPECT_EQ(timeouts_ms, std::vector<int>{0}) << "input is still taken, without waiting";
+  EXPECT_EQ(dut.stats().overruns, 1);
 }
 
 TEST(RateLoopTest, StartAtAnchorsTheFirstDeadline) {

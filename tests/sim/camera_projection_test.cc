@@ -10,7 +10,7 @@ namespace {
 
 TEST(CameraProjectionTest, TheBoxAppearsWhereItsCentreProjects) {
   AlohaSim sim({}, TaskId::kTransferCube, RobotConfig::OriginalAloha());
-  OffscreenRenderer renderer(sim.model());
+  OffscreenRenderer renderer(sim.model(), 320, 240);
   for (uint64_t seed : {0, 7, 21}) {
     for (const char* camera : {"top", "front"}) {
       SCOPED_TRACE(std::string(camera) + " seed " + std::to_string(seed));

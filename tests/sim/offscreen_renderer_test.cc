@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "services/sim/aloha_sim.h"
@@ -33,7 +34,7 @@ int DifferingPixels(const Image& a, const Image& b) {
 TEST(OffscreenRendererTest, EveryCameraRendersANonBlankImageThatSeesTheObjectMove) {
   AlohaSim sim({}, TaskId::kTransferCube, RobotConfig::OriginalAloha());
   sim.Reset(0);
-  OffscreenRenderer dut(sim.model());
+  OffscreenRenderer dut(sim.model(), 640, 480);
   for (const char* camera : {"top", "front", "left_wrist", "right_wrist"}) {
     SCOPED_TRACE(camera);
     Image before;
@@ -59,6 +60,32 @@ TEST(OffscreenRendererTest, EveryCameraRendersANonBlankImageThatSeesTheObjectMov
   EXPECT_THROW(dut.Render(sim.data(), sim.CameraId("top"), 5000, 480, &full),
                std::invalid_argument);
   EXPECT_THROW(dut.Render(sim.data(), 99, 64, 48, &full), std::invalid_argument);
+}
+
+// #15.11: the buffers follow the images, not the model's offscreen size: ACT's 4096 px shadow
+// map for 640-px-wide images made every small frame pay for a full-size shadow pass.
+TEST(OffscreenRendererTest, BufferAndShadowMapAreSizedToTheImages) {
+  AlohaSim sim({}, TaskId::kTransferCube, RobotConfig::OriginalAloha());
+  sim.Reset(0);
+  const mjModel* model = sim.model();
+  const int model_shadow = model->vis.quality.shadowsize;
+  const int model_width = model->vis.global.offwidth;
+  ASSERT_GE(model_shadow, 1024);
+  {
+    OffscreenRenderer at_model_size(model, model_width, model->vis.global.offheight);
+    EXPECT_EQ(at_model_size.shadow_size_px(), model_shadow) << "the model's own size: unchanged";
+    EXPECT_EQ(at_model_size.msaa_samples(), model->vis.quality.offsamples);
+  }
+  OffscreenRenderer small(model, model_width / 8, model->vis.global.offheight / 8, 0);
+  EXPECT_EQ(small.max_width(), model_width / 8);
+  EXPECT_EQ(small.shadow_size_px(), std::max(256, model_shadow / 8));
+  EXPECT_EQ(small.msaa_samples(), 0);
+  Image frame;
+  small.Render(sim.data(), sim.CameraId("top"), model_width / 8, model->vis.global.offheight / 8,
+               &frame);
+  EXPECT_GT(Variance(frame), 50.0) << "blank image";
+  EXPECT_THROW(small.Render(sim.data(), sim.CameraId("top"), model_width / 4, 48, &frame),
+               std::invalid_argument);
 }
 
 }  // namespace

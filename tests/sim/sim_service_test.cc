@@ -4,9 +4,13 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <chrono>
 #include <limits>
+#include <map>
+#include <thread>
 
 #include "services/common/lcm_node.h"
+#include "services/sim/sim_service.h"
 #include "tests/common/test_support.h"
 
 namespace msact {
@@ -162,6 +166,46 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
   EXPECT_GE(metric("rejected_commands"), 1);
   EXPECT_GT(frames_, 10);
   EXPECT_EQ(last_frame_size_, 48 * 64 * 3);
+}
+
+// #15.11: in realtime mode a tick whose rendering outlasted the 20 ms period went on without
+// handling LCM at all, so a loaded host's sim took no commands, resets or heartbeats. In-process
+// (memq, one node for both sides): the test plays the slow renderer by sleeping between ticks.
+TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
+  LcmNode node("memq://", "msact-sim");
+  std::optional<arm_state_t> state;
+  node.Subscribe<arm_state_t>("ALOHA_STATE",
+                              [&](const arm_state_t& m, const ReceiveInfo&) { state = m; });
+  sim::SimServiceConfig config;
+  config.cameras = {};
+  config.mode = sim::StepMode::kRealtime;
+  sim::SimService dut(config, RobotConfig::OriginalAloha(), &node, &DefaultClock());
+  dut.RunTick();  // nothing to answer yet: held
+  const int64_t held_before = dut.held_ticks();
+  int answered = 0;
+  constexpr int kTicks = 40;  // 1.2 s: the heartbeat's rate window is 1 s
+  for (int t = 0; t < kTicks; ++t) {
+    ASSERT_TRUE(state) << "tick " << t;
+    arm_command_t command;
+    command.utime = DefaultClock().NowUtime();
+    command.source = "policy";
+    command.observation_utime = state->utime;
+    command.observation_seq = state->seq;
+    command.num_joints = aloha::kNumJoints;
+    command.position = state->position;
+    command.auth_size = 0;
+    node.Publish("ALOHA_COMMAND", &command);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the tick overran
+    answered += dut.RunTick().answered ? 1 : 0;
+  }
+  EXPECT_EQ(answered, kTicks);
+  EXPECT_EQ(dut.held_ticks(), held_before);
+  const service_heartbeat_t beat = node.MakeHeartbeat();
+  std::map<std::string, double> metrics;
+  for (int i = 0; i < beat.num_metrics; ++i) metrics[beat.metric_names[i]] = beat.metric_values[i];
+  EXPECT_GE(metrics["tick_overruns"], 20) << "the heartbeat counts the overruns";
+  EXPECT_GT(metrics["tick_rate_hz"], 10);
+  EXPECT_LT(metrics["tick_rate_hz"], 40) << "and reports the rate achieved, not the nominal 50";
 }
 
 }  // namespace

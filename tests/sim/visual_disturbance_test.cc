@@ -19,7 +19,7 @@ struct DisturbedSim {
   explicit DisturbedSim(Disturbance d)
       : sim(SceneSource{"", ArmDrive::kJointPosition, d}, TaskId::kTransferCube,
             RobotConfig::OriginalAloha()),
-        renderer(sim.model()) {}
+        renderer(sim.model(), kWidth, kHeight) {}
   Image Frame(uint64_t seed, int ticks = 0) {
     sim.Reset(seed);
     for (int i = 0; i < ticks; ++i) sim.Step();
