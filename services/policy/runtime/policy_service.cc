@@ -18,6 +18,9 @@
 namespace msact::policy {
 namespace {
 
+// [ns] a followed ALOHA_STATE publisher silent this long has stopped (10 ticks at 50 Hz).
+constexpr int64_t kStateSourceSilenceNs = 200'000'000;
+
 const char* const kStageNames[] = {"wait", "decode", "preprocess", "model", "post", "publish"};
 constexpr int kNumStages = 6;
 
@@ -92,13 +95,33 @@ void PolicyService::OnTaskStatus(const sim_task_status_t& msg, const ReceiveInfo
 
 void PolicyService::OnState(const arm_state_t& msg, const ReceiveInfo&) {
   const int64_t arrival_ns = clock_->MonotonicNs();
+  // One publisher is followed (its seq increases). A state not after it comes from another
+  // publisher while the followed one is alive, and is ignored: answering both halved the command
+  // rate, each one resetting the ensemble. Once the followed publisher has been silent for
+  // kStateSourceSilenceNs, a lower seq is its restart (or a new rig) and is followed.
+  if (msg.seq <= last_state_seq_) {
+    if (arrival_ns - last_state_arrival_ns_ < kStateSourceSilenceNs) {
+      ++states_from_other_publisher_;
+      int64_t suppressed = 0;
+      if (problem_log_.ShouldLog(clock_->NowUtime(), &suppressed)) {
+        spdlog::warn(
+            "ALOHA_STATE from two publishers: following the one at seq {}, ignoring seq {} ({} "
+            "more suppressed); stop the other publisher",
+            last_state_seq_, msg.seq, suppressed);
+      }
+      return;
+    }
+    spdlog::info("ALOHA_STATE restarted (seq {} after {}): following its new timeline", msg.seq,
+                 last_state_seq_);
+    ensembler_.Reset();
+  }
   if (!assembler_.OnState(msg, arrival_ns)) {
     NoCommand("ALOHA_STATE has " + std::to_string(msg.num_joints) + " joints, the checkpoint " +
               std::to_string(backend_->num_joints()));
     return;
   }
-  if (msg.seq <= last_state_seq_) ensembler_.Reset();  // the arm side restarted
   last_state_seq_ = msg.seq;
+  last_state_arrival_ns_ = arrival_ns;
   Observation observation;
   std::string camera;
   switch (assembler_.Assemble(&observation, &camera)) {
@@ -271,6 +294,8 @@ void PolicyService::PublishStatusIfDue() {
   node_->SetMetric("frames_dropped", static_cast<double>(assembler_.frames_dropped()));
   node_->SetMetric("invalid_inputs", static_cast<double>(assembler_.invalid_inputs()));
   node_->SetMetric("inference_errors", static_cast<double>(inference_errors_));
+  node_->SetMetric("states_from_other_publisher",
+                   static_cast<double>(states_from_other_publisher_));
 }
 
 void PolicyService::Poll(int timeout_ms) {

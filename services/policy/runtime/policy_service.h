@@ -66,6 +66,8 @@ class PolicyService {
   int64_t inferences() const { return inferences_; }
   int64_t observations_dropped() const { return observations_dropped_; }
   int64_t inference_errors() const { return inference_errors_; }
+  /// ALOHA_STATE messages ignored because they came from a publisher other than the one followed.
+  int64_t states_from_other_publisher() const { return states_from_other_publisher_; }
   const ObservationAssembler& assembler() const { return assembler_; }
   /// Stage and end-to-end latencies [ms] over the samples since the last POLICY_STATUS.
   policy_status_t MakeStatus() const;
@@ -92,6 +94,8 @@ class PolicyService {
   bool sim_lockstep_ = false;
   int64_t last_sim_tick_ = -1;
   int64_t last_state_seq_ = -1;
+  int64_t last_state_arrival_ns_ = -1;  // [ns, monotonic] of the followed publisher's newest
+  int64_t states_from_other_publisher_ = 0;
   int64_t owed_tick_ = -1;  // kWait: the tick whose answer awaits its inference
   int64_t owed_utime_ = 0;
   int64_t commands_published_ = 0;

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <atomic>
 #include <thread>
 
 #include "msact/action_chunk_t.hpp"
@@ -64,8 +64,9 @@ class PolicyServiceTest : public ::testing::Test {
     });
   }
 
-  void PublishTick(int64_t seq, bool with_frame = true) {
-    const int64_t utime = 1'000'000'000 + seq * 20'000;
+  // `utime` -1: 20 ms per seq.
+  void PublishTick(int64_t seq, bool with_frame = true, int64_t utime = -1) {
+    if (utime < 0) utime = 1'000'000'000 + seq * 20'000;
     if (with_frame) {
       image_t frame;
       frame.utime = utime - 2000;
@@ -168,6 +169,32 @@ TEST_F(PolicyServiceTest, StaleCameraStopsCommandsUntilItReturns) {
   run_ticks(25, 5, true);
   // Tick 25 waits for its own chunk (the old ones ended at tick 17); 26 onwards are answered.
   EXPECT_EQ(commands_.back().observation_seq, 29);
+}
+
+// #15.13: a second ALOHA_STATE publisher halved the command rate (every one of its states, out
+// of order, reset the ensemble). The policy follows one publisher, says so, and takes over the
+// other's timeline only once the followed one has stopped.
+TEST_F(PolicyServiceTest, FollowsOneStatePublisherAndTakesOverWhenItStops) {
+  Start(AnswerMode::kImmediate);
+  const int64_t other_utime = 2'000'000'000;  // the other rig's clock; its seq starts at 0
+  for (int64_t k = 0; k < 20; ++k) {
+    PublishTick(1000 + k);
+    PublishTick(k, false, other_utime + k * 20'000);
+    dut_->Poll(0);
+    Settle();
+  }
+  EXPECT_EQ(dut_->states_from_other_publisher(), 20);
+  EXPECT_EQ(commands_.size(), 19u) << "every tick of the followed publisher after the first";
+  for (const auto& c : commands_) EXPECT_GE(c.observation_seq, 1000);
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(250));  // the followed publisher stopped
+  for (int64_t k = 20; k < 30; ++k) {
+    PublishTick(k, true, other_utime + k * 20'000);
+    dut_->Poll(0);
+    Settle();
+  }
+  EXPECT_EQ(commands_.back().observation_seq, 29) << "the remaining publisher is followed";
+  EXPECT_EQ(dut_->states_from_other_publisher(), 20);
 }
 
 TEST_F(PolicyServiceTest, MalformedFloodIsCountedAndNeverStopsTheService) {
