@@ -10,6 +10,7 @@
 
 #include "services/common/robot_spec.h"
 #include "services/recorder/episode_files.h"
+#include "services/recorder/repair.h"
 
 namespace msact {
 namespace {
@@ -152,8 +153,15 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
   for (const EpisodeFileEntry& entry : entries) {
     const std::string& path = entry.path;
     if (entry.partial) {
-      issues.push_back({path, "unfinished episode (the recorder never closed it): run "
-                              "`msact-recorder repair " + path + "`", true});
+      issues.push_back(
+          {path,
+           FlushedTicks(path) > 0
+               ? "unfinished episode (the recorder never closed it): run `msact-recorder repair " +
+                     path + "`"
+               : "unfinished episode with no complete tick (the recorder stopped within its "
+                 "first flush interval): `msact-recorder repair --discard-empty " +
+                     path + "` deletes it",
+           true});
       continue;
     }
     indices.push_back(entry.index);

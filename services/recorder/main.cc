@@ -167,6 +167,10 @@ int main(int argc, char** argv) {
   std::string repair_out;
   repair->add_option("partial", partials, "episode_<N>.hdf5.partial files")->required();
   repair->add_option("--out", repair_out, "output path (one input only; default: strip .partial)");
+  bool discard_empty = false;
+  repair->add_flag("--discard-empty", discard_empty,
+                   "delete a partial file that holds no complete tick (the recorder stopped "
+                   "within its first flush interval) instead of failing on it");
 
   CLI::App* bench = app.add_subcommand("bench", "sustained 50 Hz recording benchmark");
   RecorderBenchConfig bench_config;
@@ -255,6 +259,16 @@ int main(int argc, char** argv) {
           const RepairResult result = RepairEpisode(partial, repair_out);
           std::cout << partial << " -> " << result.output_path << ": kept " << result.kept_ticks
                     << " of " << result.flushed_ticks << " flushed ticks\n";
+        } catch (const NothingToRepairError& error) {
+          if (discard_empty && std::remove(partial.c_str()) == 0) {
+            std::cout << partial << ": held no complete tick; deleted\n";
+            continue;
+          }
+          std::cout << partial << ": " << error.what()
+                    << (discard_empty ? "" : "; `msact-recorder repair --discard-empty " + partial +
+                                                 "` deletes it")
+                    << "\n";
+          ++failures;
         } catch (const RepairError& error) {
           std::cout << partial << ": " << error.what() << "\n";
           ++failures;

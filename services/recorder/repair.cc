@@ -83,7 +83,7 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
   try {
     reader = std::make_unique<EpisodeReader>(partial_path);
   } catch (const EpisodeFormatError& error) {
-    throw RepairError(std::string("cannot be repaired: ") + error.what());
+    throw NothingToRepairError(std::string("nothing to keep: ") + error.what());
   }
   const EpisodeLayout& layout = reader->layout();
   result.flushed_ticks = reader->num_ticks();
@@ -108,6 +108,10 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
 
   const int64_t ticks_on_disk = TicksOnDisk(partial_path, layout, result.flushed_ticks);
   const std::string staging = result.output_path + ".repairing";
+  // A repair killed part-way left these; they are ours, never an episode.
+  std::error_code ignored;
+  fs::remove(staging, ignored);
+  fs::remove(staging + kPartialSuffix, ignored);
   EpisodeMetadata metadata = reader->metadata();
   std::unique_ptr<EpisodeWriter> writer;
   Image decoded;
@@ -145,7 +149,10 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
       meter.AddTick(tick.utime, flags);
       ++result.kept_ticks;
     }
-    if (result.kept_ticks == 0) throw RepairError(partial_path + ": no complete tick to keep");
+    if (result.kept_ticks == 0) {
+      throw NothingToRepairError(partial_path + ": nothing to keep: no complete tick (the " +
+                                 "recorder stopped within its first flush interval)");
+    }
     meter.report().ToMetadata(&metadata);
     metadata.numbers["msact_repaired"] = 1;
     metadata.text["msact_repair_note"] =
@@ -153,22 +160,34 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
         std::to_string(result.flushed_ticks) + " flushed ticks from " +
         fs::path(partial_path).filename().string() + " (the recorder did not finish it)";
     writer->Close(&metadata);
-  } catch (const EpisodeWriteError& error) {
-    if (writer) writer->Discard();
-    throw RepairError(std::string("cannot write the repaired episode: ") + error.what());
   } catch (const RepairError&) {
     if (writer) writer->Discard();
     throw;
+  } catch (const std::exception& error) {
+    // EpisodeWriteError (disk), or a frame the writer refuses: either way no staging file stays.
+    if (writer) writer->Discard();
+    fs::remove(staging, ignored);
+    fs::remove(staging + kPartialSuffix, ignored);
+    throw RepairError(std::string("cannot write the repaired episode: ") + error.what());
   }
   std::error_code error;
   fs::rename(staging, result.output_path, error);
   if (error) {
+    fs::remove(staging, ignored);
     throw RepairError("cannot rename " + staging + " to " + result.output_path + ": " +
                       error.message());
   }
   reader.reset();
   fs::remove(partial_path, error);
   return result;
+}
+
+int64_t FlushedTicks(const std::string& partial_path) {
+  try {
+    return EpisodeReader(partial_path).num_ticks();
+  } catch (const EpisodeFormatError&) {
+    return 0;
+  }
 }
 
 }  // namespace msact

@@ -13,6 +13,14 @@ class RepairError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A RepairError for a partial file that holds no complete tick (the recorder stopped within its
+/// first flush interval, or the file is unreadable): nothing can be kept, and the file may be
+/// discarded (DiscardEmptyPartial).
+class NothingToRepairError : public RepairError {
+ public:
+  using RepairError::RepairError;
+};
+
 /// Outcome of RepairEpisode.
 struct RepairResult {
   std::string output_path;
@@ -27,7 +35,13 @@ struct RepairResult {
 /// attributes `msact_repaired` = 1 and `msact_repair_note`, with a recomputed quality report.
 /// The partial file is deleted only after the repaired file is closed and renamed.
 ///
-/// @throws RepairError; the partial file stays as it was.
+/// Leaves nothing of its own behind when it fails (its staging file is removed, also one left
+/// by an earlier repair that was killed).
+///
+/// @throws NothingToRepairError, RepairError; the partial file stays as it was.
 RepairResult RepairEpisode(const std::string& partial_path, const std::string& output_path = "");
+
+/// The number of ticks a `.partial` file's last flush recorded; 0 when it cannot be read.
+int64_t FlushedTicks(const std::string& partial_path);
 
 }  // namespace msact

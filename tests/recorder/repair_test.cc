@@ -119,5 +119,37 @@ TEST_F(RepairTest, RefusesToOverwriteAFinishedEpisode) {
   EXPECT_EQ(result.kept_ticks, 10);
 }
 
+// #15.13: a recorder killed within its first flush interval left a partial that repair could
+// not fix and verify kept failing on; now it is named as holding nothing, and discardable.
+TEST_F(RepairTest, APartialWithNoCompleteTickIsNothingToRepairAndVerifySaysHowToDiscardIt) {
+  const std::string partial = CrashMidEpisode(ImageStorage::kRaw, 3);  // flushes every 5
+  ASSERT_TRUE(fs::exists(partial));
+  EXPECT_EQ(FlushedTicks(partial), 0);
+  EXPECT_THROW(RepairEpisode(partial), NothingToRepairError);
+  EXPECT_TRUE(fs::exists(partial));
+  bool named = false;
+  for (const VerifyIssue& issue : VerifyDataset(dir_.string())) {
+    named |= issue.fatal && issue.problem.find("--discard-empty") != std::string::npos;
+  }
+  EXPECT_TRUE(named);
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(entry.path().string().find("repairing"), std::string::npos) << entry.path();
+  }
+}
+
+// #15.13: a repair that failed or was killed left `*.repairing.partial` behind, invisible to
+// every dataset tool. Repair removes its own staging files, also an earlier repair's.
+TEST_F(RepairTest, RepairLeavesNoStagingFileBehind) {
+  const std::string partial = CrashMidEpisode(ImageStorage::kRaw, 12);
+  const std::string stale = EpisodePath(dir_.string(), 0) + ".repairing.partial";
+  std::ofstream(stale) << "left by a repair that was killed";
+  const RepairResult result = RepairEpisode(partial);
+  EXPECT_EQ(result.kept_ticks, 10);
+  EXPECT_FALSE(fs::exists(stale));
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(entry.path().string().find("repairing"), std::string::npos) << entry.path();
+  }
+}
+
 }  // namespace
 }  // namespace msact
