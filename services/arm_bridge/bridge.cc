@@ -584,8 +584,10 @@ void ArmBridge::UpdateMetrics() {
   node_->SetMetric("watchdog_holds", static_cast<double>(s.holds));
   node_->SetMetric("commands_accepted", static_cast<double>(filter_.accepted()));
   for (int r = 0; r < static_cast<int>(Rejection::kCount); ++r) {
-    node_->SetMetric(RejectionMetric(static_cast<Rejection>(r)),
-                     static_cast<double>(filter_.rejected(static_cast<Rejection>(r))));
+    const Rejection reason = static_cast<Rejection>(r);
+    int64_t count = filter_.rejected(reason);
+    if (reason == Rejection::kNonFinite) count += node_->counters(kCommandChannel).invalid;
+    node_->SetMetric(RejectionMetric(reason), static_cast<double>(count));
   }
   node_->SetMetric("rejected_not_ready", static_cast<double>(s.commands_ignored_not_ready));
   node_->SetMetric("publisher_restarts", static_cast<double>(filter_.publisher_restarts()));

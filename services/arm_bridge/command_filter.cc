@@ -12,7 +12,7 @@ const char* RejectionMetric(Rejection reason) {
     case Rejection::kWrongLength:
       return "rejected_wrong_length";
     case Rejection::kNonFinite:
-      return "rejected_non_finite";
+      return "rejected_malformed";
     case Rejection::kUnauthenticated:
       return "rejected_unauthenticated";
     case Rejection::kBadSignature:

@@ -16,7 +16,9 @@ namespace msact {
 enum class Rejection {
   kWrongSource = 0,  ///< `source` is not the configured commander
   kWrongLength,      ///< not the 14 joints of ALOHA
-  kNonFinite,        ///< NaN or Inf in a position
+  /// NaN or Inf in a position. Over LCM the node's validation drops these first, with every
+  /// other malformed ALOHA_COMMAND; the bridge's "rejected_malformed" metric counts both.
+  kNonFinite,
   kUnauthenticated,  ///< a key is configured and the command carries no MAC
   kBadSignature,     ///< MAC does not match: forged, altered, or signed with another key
   kStale,            ///< utime older than the freshness window

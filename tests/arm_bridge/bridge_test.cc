@@ -173,6 +173,18 @@ TEST_F(BridgeTest, TheDefaultWatchdogReportsHoldingWithinFiveTicksOfTheLastComma
   EXPECT_EQ(MetricOf(beat, "holding"), 1);
 }
 
+// #15.13: NaN never reaches the command filter over LCM (the node's validation drops it), so
+// the heartbeat's non-finite counter stayed 0 whatever arrived; it now counts those drops.
+TEST_F(BridgeTest, MalformedCommandsAreCountedInTheHeartbeat) {
+  Start();
+  JointVector target = Pose();
+  target[kLeftWaist] = std::numeric_limits<double>::quiet_NaN();
+  RunTicks(3, [&](int) { Send(Command(target)); });
+  dut_->UpdateMetrics();
+  EXPECT_EQ(MetricOf(Heartbeat(), "rejected_malformed"), 3);
+  EXPECT_EQ(dut_->filter().accepted(), 0);
+}
+
 TEST_F(BridgeTest, HoldAtCurrentPositionStopsAMoveHalfway) {
   options_.watchdog_us = 60'000;
   options_.hold_mode = HoldMode::kCurrentPosition;
