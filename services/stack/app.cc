@@ -204,6 +204,7 @@ int Supervise(const StackEnvironment& env, const LoadedStack& loaded, const std:
     supervisor.Poll();
     for (const SupervisedStatus& s : supervisor.statuses()) {
       node.SetMetric(RestartsMetric(s.name), s.restarts);
+      node.SetMetric(FinishedMetric(s.name), s.finished ? 1 : 0);
     }
     const std::string problems = supervisor.Problems();
     if (supervisor.stopping()) {

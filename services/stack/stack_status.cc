@@ -7,6 +7,7 @@ namespace msact::stack {
 
 std::string SupervisorHeartbeatName(const std::string& stack) { return "msact-stack:" + stack; }
 std::string RestartsMetric(const std::string& service) { return service + ".restarts"; }
+std::string FinishedMetric(const std::string& service) { return service + ".finished"; }
 
 const char* HeartbeatStateName(int8_t state) {
   switch (state) {
@@ -94,6 +95,9 @@ std::vector<StatusRow> BuildStatusRows(const std::vector<ServiceSpec>& services,
       for (int m = 0; m < hb.num_metrics; ++m) {
         if (hb.metric_names[m] == RestartsMetric(service.name)) {
           row.restarts = static_cast<int>(hb.metric_values[m]);
+        } else if (hb.metric_names[m] == FinishedMetric(service.name) && hb.metric_values[m] > 0) {
+          row.state = "FINISHED";
+          row.healthy = true;
         }
       }
     }

@@ -16,6 +16,9 @@ namespace msact::stack {
 std::string SupervisorHeartbeatName(const std::string& stack);
 /// Metric names the supervisor publishes per service in its heartbeat.
 std::string RestartsMetric(const std::string& service);
+/// The supervisor heartbeat's metric that is 1 once `service` finished: exit code 0, no restart
+/// (a job such as sim-record's scripted teleoperator).
+std::string FinishedMetric(const std::string& service);
 
 /// The newest heartbeat of every (service, host) heard, with when it arrived. Not thread-safe.
 class HeartbeatTable {
@@ -47,7 +50,9 @@ struct StatusRow {
   int64_t received = 0, dropped = 0, invalid = 0, errors = 0;
   int restarts = -1;  ///< from a supervisor heartbeat; -1 when unknown
   std::string detail;
-  bool healthy = false;  ///< a heartbeat no older than the limit, RUNNING or DEGRADED
+  /// A heartbeat no older than the limit, RUNNING or DEGRADED; or a job that finished (state
+  /// "FINISHED", whatever its last heartbeat).
+  bool healthy = false;
 };
 
 /// The rows for `services` at `now_ns`. A heartbeat older than `stale_after_s` makes the row

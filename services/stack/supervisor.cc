@@ -287,7 +287,8 @@ std::vector<SupervisedStatus> Supervisor::statuses() const {
                                             "exited"};
   std::vector<SupervisedStatus> out;
   for (const Service& s : services_) {
-    out.push_back({s.spec.name, s.restarts, kPhaseNames[static_cast<int>(s.phase)]});
+    out.push_back({s.spec.name, s.restarts, kPhaseNames[static_cast<int>(s.phase)],
+                   s.phase == Phase::kExited && !s.exit.failed() && !stopping_});
   }
   return out;
 }

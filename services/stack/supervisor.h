@@ -55,6 +55,7 @@ struct SupervisedStatus {
   std::string name;
   int restarts = 0;   ///< starts after the first
   std::string phase;  ///< waiting, running, restart-pending, stopping, exited
+  bool finished = false;  ///< exited with code 0 and not restarted: a job that is done
 };
 
 /// The `msact-stack up` supervisor for this host's services of one stack: starts them in the

@@ -83,6 +83,30 @@ TEST(StackStatusTest, RowsShowHeartbeatsCountersRestartsAndStaleness) {
       << table;
 }
 
+// #15.13: the sim-record stack's scripted teleoperator is a job: once it exits 0 its heartbeat
+// goes stale, and `status --once` called the stack unhealthy and exited 1.
+TEST(StackStatusTest, AJobThatFinishedIsHealthyWhateverItsLastHeartbeat) {
+  HeartbeatTable heartbeats;
+  heartbeats.Observe(Heartbeat("msact-teleop", "pc", 30), 1 * kSecondNs);
+  service_heartbeat_t supervisor = Heartbeat(SupervisorHeartbeatName("demo"), "pc", 50);
+  supervisor.num_metrics = 2;
+  supervisor.metric_names = {RestartsMetric("teleop"), FinishedMetric("teleop")};
+  supervisor.metric_values = {0, 1};
+  heartbeats.Observe(supervisor, 9 * kSecondNs);
+  std::vector<StatusRow> rows = BuildStatusRows({Service("teleop", HostRole::kControlPc)}, "demo",
+                                                heartbeats, {}, "pc", 10 * kSecondNs, 3.5);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].state, "FINISHED");
+  EXPECT_TRUE(rows[0].healthy);
+
+  supervisor.metric_values = {0, 0};  // still running, and silent: unhealthy as before
+  heartbeats.Observe(supervisor, 9 * kSecondNs);
+  rows = BuildStatusRows({Service("teleop", HostRole::kControlPc)}, "demo", heartbeats, {}, "pc",
+                         10 * kSecondNs, 3.5);
+  EXPECT_EQ(rows[0].state, "STALE");
+  EXPECT_FALSE(rows[0].healthy);
+}
+
 TEST(StackStatusTest, TheLocalProcessWinsOverAnotherOfTheSameName) {
   HeartbeatTable heartbeats;
   heartbeats.Observe(Heartbeat("msact-sim", "pc", 100), 1 * kSecondNs);

@@ -222,6 +222,9 @@ TEST_F(StackSupervisorTest, RestartPolicyDecidesWhetherAnExitIsRestarted) {
       Reported("job: exited (exit code 0) after 0.0 s; not restarted (restart = "
                "on-failure)"));
   EXPECT_EQ(dut_->Problems(), "always: no heartbeat") << "a clean exit is no problem";
+  EXPECT_TRUE(dut_->statuses()[1].finished);
+  EXPECT_TRUE(dut_->statuses()[2].finished);
+  EXPECT_FALSE(dut_->statuses()[0].finished) << "restarted: not done";
 
   processes_.End(processes_.PidOf("always"), ExitStatus{0, 0});
   dut_->Poll();
