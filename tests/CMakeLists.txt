@@ -16,3 +16,7 @@ foreach(service sim recorder arm_bridge camera stack experiment deploy)
     add_subdirectory(${service})
   endif()
 endforeach()
+# Across services: needs every service and the policy.
+if(MSACT_BUILD_SERVICES AND MSACT_BUILD_POLICY AND MSACT_BUILD_SIM)
+  add_subdirectory(fuzz)
+endif()

@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <fstream>
 
 #include "services/common/shutdown.h"
 
@@ -15,8 +17,35 @@ std::string ResolveLcmUrl(const std::string& flag_url) {
   return kDefaultLcmUrl;
 }
 
+std::string FitRecvBufferToHost(const std::string& url, int64_t rmem_max_bytes) {
+  static const std::string kKey = "recv_buf_size=";
+  if (rmem_max_bytes <= 0 || url.rfind("udpm://", 0) != 0) return url;
+  const size_t query = url.find('?');
+  size_t key = url.find(kKey, query == std::string::npos ? url.size() : query);
+  while (key != std::string::npos && url[key - 1] != '?' && url[key - 1] != '&') {
+    key = url.find(kKey, key + 1);
+  }
+  if (key == std::string::npos) return url;
+  const size_t value = key + kKey.size();
+  const size_t end = std::min(url.find('&', value), url.size());
+  const std::string requested = url.substr(value, end - value);
+  char* stop = nullptr;
+  const long long bytes = std::strtoll(requested.c_str(), &stop, 10);
+  if (stop == requested.c_str() || *stop != '\0' || bytes <= rmem_max_bytes) return url;
+  return url.substr(0, value) + std::to_string(rmem_max_bytes) + url.substr(end);
+}
+
+int64_t HostRmemMaxBytes() {
+  int64_t bytes = 0;
+  std::ifstream("/proc/sys/net/core/rmem_max") >> bytes;
+  return bytes;
+}
+
 LcmNode::LcmNode(const std::string& url, const std::string& service_name, Clock* clock)
-    : url_(url), service_name_(service_name), clock_(clock), lcm_(url) {
+    : url_(FitRecvBufferToHost(url, HostRmemMaxBytes())),
+      service_name_(service_name),
+      clock_(clock),
+      lcm_(url_) {
   if (!lcm_.good()) {
     throw LcmError("LCM failed to start on '" + url +
                    "' (no multicast route? try deploy/setup-network, or "

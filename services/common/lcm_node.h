@@ -48,6 +48,14 @@ inline constexpr const char* kDefaultLcmUrl =
 /// `flag_url` if non-empty, else $LCM_DEFAULT_URL if set, else kDefaultLcmUrl.
 std::string ResolveLcmUrl(const std::string& flag_url);
 
+/// `url` with its udpm `recv_buf_size` lowered to `rmem_max_bytes` (the host's
+/// net.core.rmem_max) when it asks for more: the kernel grants no more anyway, and LCM then
+/// printed a warning in every process. Other URLs, and a non-positive limit, pass unchanged.
+std::string FitRecvBufferToHost(const std::string& url, int64_t rmem_max_bytes);
+
+/// The host's net.core.rmem_max [bytes]; 0 when unknown.
+int64_t HostRmemMaxBytes();
+
 /// Per-channel message accounting, reported in the heartbeat.
 struct ChannelCounters {
   int64_t received = 0;  ///< decoded, valid, handed to the handler

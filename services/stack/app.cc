@@ -194,6 +194,12 @@ int Supervise(const StackEnvironment& env, const LoadedStack& loaded, const std:
         supervisor.OnHeartbeat(heartbeat);
       },
       200);
+  if (const int64_t rmem_max = HostRmemMaxBytes(); FitRecvBufferToHost(url, rmem_max) != url) {
+    // Said once here, not by every service (each one lowers its own request quietly).
+    report("note: this host limits LCM receive buffers to " + std::to_string(rmem_max) +
+           " bytes (net.core.rmem_max), less than the stack asks for; raw camera frames may "
+           "drop: deploy/setup-network raises it");
+  }
   report("up " + loaded.spec.name +
          (loaded.role ? std::string(" as ") + HostRoleName(*loaded.role)
                       : std::string(" (all roles)")) +

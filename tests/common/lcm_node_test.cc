@@ -135,5 +135,24 @@ TEST(LcmNodeUrlTest, BadUrlThrows) {
   EXPECT_THROW(LcmNode("nonsense://", "msact-test"), LcmError);
 }
 
+// #15.13: asking for more receive buffer than net.core.rmem_max made LCM warn in every
+// process of a stack (six times in the quick start); the request is fitted to the host.
+TEST(LcmUrlTest, RecvBufferRequestIsFittedToTheHostLimit) {
+  EXPECT_EQ(FitRecvBufferToHost("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216", 4194304),
+            "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304");
+  EXPECT_EQ(FitRecvBufferToHost("udpm://239.255.76.67:7667?recv_buf_size=16777216&ttl=1", 4194304),
+            "udpm://239.255.76.67:7667?recv_buf_size=4194304&ttl=1");
+  const std::string fits = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=1048576";
+  EXPECT_EQ(FitRecvBufferToHost(fits, 4194304), fits);
+  EXPECT_EQ(FitRecvBufferToHost("udpm://239.255.76.67:7667?ttl=0", 4194304),
+            "udpm://239.255.76.67:7667?ttl=0");
+  EXPECT_EQ(FitRecvBufferToHost("memq://", 4194304), "memq://");
+  EXPECT_EQ(FitRecvBufferToHost("udpm://239.255.76.67:7667?recv_buf_size=huge", 4194304),
+            "udpm://239.255.76.67:7667?recv_buf_size=huge");
+  EXPECT_EQ(FitRecvBufferToHost("udpm://239.255.76.67:7667?x_recv_buf_size=99999999", 4194304),
+            "udpm://239.255.76.67:7667?x_recv_buf_size=99999999");
+  EXPECT_EQ(FitRecvBufferToHost(fits, 0), fits) << "limit unknown";
+}
+
 }  // namespace
 }  // namespace msact

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 #include <fstream>
 
 #include "services/recorder/episode_files.h"
@@ -22,14 +23,44 @@ constexpr int kHeight = 12;
 
 class DatasetToolsTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    fs::remove_all(dir_);
+  RecorderConfig Config() const {
     RecorderConfig config;
     config.out_dir = dir_.string();
     config.alignment.camera_names = {"top", "front"};
     config.alignment.image_width_px = kWidth;
     config.alignment.image_height_px = kHeight;
-    Recorder recorder(config);
+    return config;
+  }
+
+  // Records episode 3 (5 ticks) from ticks 100..109; `before_tick(k, &state)` may withhold or
+  // change what tick k sends (the front frame is sent unless it returns false).
+  void RecordFourthEpisode(const std::function<bool(int64_t, arm_state_t*)>& before_tick) {
+    Recorder recorder(Config());
+    ImageCodec codec;
+    std::string error;
+    EpisodeRequest request;
+    request.num_ticks = 5;
+    ASSERT_TRUE(recorder.Start(request, &error)) << error;
+    for (int64_t k = 100; k < 110; ++k) {
+      const int64_t utime = 1'000'000 + k * kPeriodUs;
+      arm_state_t state = State(k, utime);
+      const bool front = before_tick(k, &state);
+      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
+      if (front) {
+        recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, false, utime), utime);
+      } else if (k == 100) {
+        // One frame captured a second before the episode: stale at every tick.
+        recorder.OnFrame(1, Frame(&codec, 0, 1, "front", kWidth, kHeight, false, utime - 1'000'000),
+                         utime);
+      }
+      recorder.OnState(state, utime);
+      recorder.OnCommand(Command(k, utime), utime);
+    }
+  }
+
+  void SetUp() override {
+    fs::remove_all(dir_);
+    Recorder recorder(Config());
     ImageCodec codec;
     int64_t k = 0;
     for (int episode = 0; episode < 3; ++episode) {
@@ -96,26 +127,10 @@ TEST_F(DatasetToolsTest, VerifyPassesAGoodDatasetAndNamesWhatIsWrong) {
 TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
   // A finite but absurd position (3e38 was seen) passes message validation and is recorded;
   // verify must not call the dataset OK.
-  RecorderConfig config;
-  config.out_dir = dir_.string();
-  config.alignment.camera_names = {"top", "front"};
-  config.alignment.image_width_px = kWidth;
-  config.alignment.image_height_px = kHeight;
-  Recorder recorder(config);
-  ImageCodec codec;
-  std::string error;
-  EpisodeRequest request;
-  request.num_ticks = 5;
-  ASSERT_TRUE(recorder.Start(request, &error)) << error;
-  for (int64_t k = 100; k < 110; ++k) {
-    const int64_t utime = 1'000'000 + k * kPeriodUs;
-    recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
-    recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, false, utime), utime);
-    arm_state_t state = State(k, utime);
-    if (k == 102) state.position[3] = 3e38;
-    recorder.OnState(state, utime);
-    recorder.OnCommand(Command(k, utime), utime);
-  }
+  RecordFourthEpisode([](int64_t k, arm_state_t* state) {
+    if (k == 102) state->position[3] = 3e38;
+    return true;
+  });
   EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "qpos holds an absurd value"));
 }
 
@@ -123,26 +138,7 @@ TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
 // frames; verify used to call it OK.
 TEST_F(DatasetToolsTest, VerifyRefusesACameraWhoseFramesAreAllDropped) {
   EXPECT_FALSE(HasFatalIssueAbout("episode_", "marked dropped"));
-  RecorderConfig config;
-  config.out_dir = dir_.string();
-  config.alignment.camera_names = {"top", "front"};
-  config.alignment.image_width_px = kWidth;
-  config.alignment.image_height_px = kHeight;
-  Recorder recorder(config);
-  ImageCodec codec;
-  std::string error;
-  EpisodeRequest request;
-  request.num_ticks = 5;
-  ASSERT_TRUE(recorder.Start(request, &error)) << error;
-  const int64_t first_utime = 1'000'000 + 100 * kPeriodUs;
-  recorder.OnFrame(1, Frame(&codec, 0, 1, "front", kWidth, kHeight, false, first_utime - 1'000'000),
-                   first_utime);
-  for (int64_t k = 100; k < 110; ++k) {
-    const int64_t utime = 1'000'000 + k * kPeriodUs;
-    recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
-    recorder.OnState(State(k, utime), utime);
-    recorder.OnCommand(Command(k, utime), utime);
-  }
+  RecordFourthEpisode([](int64_t, arm_state_t*) { return false; });
   EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "every frame of camera front is marked dropped"));
   EXPECT_FALSE(HasFatalIssueAbout("episode_3.hdf5", "camera top"));
 }
