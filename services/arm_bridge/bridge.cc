@@ -178,7 +178,10 @@ void ArmBridge::RecoverArms() {
       if (arm->role() == ArmRole::kFollower) {
         limiter_.ResetArm(side, FollowerCommandUnits());
       } else if (options_.mode == BridgeMode::kTeleop) {
-        arm->DisableTorque();  // leaders are moved by hand
+        // Leaders are moved by hand: one left stiff is reported, not silently fought.
+        if (!arm->DisableTorque()) {
+          spdlog::warn("{}: torque off failed after recovery: {}", arm->name(), arm->last_error());
+        }
       }
     }
   }
@@ -505,7 +508,11 @@ void ArmBridge::Start() {
       MoveSlowly(targets, "moving to the start pose");
     }
     if (options_.mode == BridgeMode::kTeleop) {
-      for (DynamixelArm* leader : leaders_) leader->DisableTorque();  // the operator moves them
+      for (DynamixelArm* leader : leaders_) {  // the operator moves them
+        if (!leader->DisableTorque()) {
+          spdlog::warn("{}: torque off failed: {}", leader->name(), leader->last_error());
+        }
+      }
     }
   }
   ReadArms();
@@ -558,7 +565,12 @@ void ArmBridge::Stop() {
       spdlog::warn("{} is faulted and was not parked: left holding with torque on", arm->name());
       continue;
     }
-    if (arm->torque_on()) arm->DisableTorque();
+    // An arm whose torque could not be turned off is still holding: the operator must know
+    // before touching it.
+    if (arm->torque_on() && !arm->DisableTorque()) {
+      spdlog::error("{}: torque off failed at shutdown, the arm may still hold: {}", arm->name(),
+                    arm->last_error());
+    }
   }
   UpdateMetrics();
 }

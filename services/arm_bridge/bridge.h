@@ -16,6 +16,7 @@
 #include "services/arm_bridge/command_filter.h"
 #include "services/arm_bridge/dynamixel_arm.h"
 #include "services/arm_bridge/motion_limiter.h"
+#include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 
@@ -26,12 +27,6 @@ class BridgeError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-/// LCM channels of the arm side (DESIGN.md §3).
-inline constexpr const char* kStateChannel = "ALOHA_STATE";
-inline constexpr const char* kLeaderStateChannel = "ALOHA_LEADER_STATE";
-inline constexpr const char* kCommandChannel = "ALOHA_COMMAND";
-inline constexpr const char* kChunkChannel = "POLICY_CHUNK";
 
 enum class BridgeMode {
   kFollower,  ///< followers obey ALOHA_COMMAND (and POLICY_CHUNK if enabled)
@@ -130,7 +125,6 @@ class ArmBridge {
   const JointVector& last_goal() const { return limiter_.last_goal(); }
 
  private:
-  using ArmTargets = std::array<std::optional<std::array<double, aloha::kJointsPerArm>>, 4>;
   std::vector<DynamixelArm*> ActiveArms() const;
   void ReadArms();
   void RecoverArms();

@@ -58,7 +58,9 @@ class DynamixelArm {
   bool Configure();
   /// Torque on: reads the present positions, makes them the goals, then enables torque.
   bool EnableTorque();
-  bool DisableTorque();
+  /// Torque off on every servo. False with last_error() set when a servo did not confirm it (it
+  /// may still hold its pose).
+  [[nodiscard]] bool DisableTorque();
 
   bool StartRead();
   /// Completes the read started by StartRead; updates state() and the fault status. Returns

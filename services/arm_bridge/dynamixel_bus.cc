@@ -214,12 +214,6 @@ Reply DynamixelBus::Write2(uint8_t id, uint16_t address, uint16_t value) {
   return Write(id, address, data);
 }
 
-Reply DynamixelBus::Write4(uint8_t id, uint16_t address, uint32_t value) {
-  std::vector<uint8_t> data;
-  AppendLe(&data, value, 4);
-  return Write(id, address, data);
-}
-
 Reply DynamixelBus::Reboot(uint8_t id) { return Transact(RebootPacket(id), id, 0); }
 
 bool DynamixelBus::SyncWrite(uint16_t address, uint16_t length,

@@ -95,7 +95,6 @@ class DynamixelBus {
   Reply Write(uint8_t id, uint16_t address, const std::vector<uint8_t>& data);
   Reply Write1(uint8_t id, uint16_t address, uint8_t value);
   Reply Write2(uint8_t id, uint16_t address, uint16_t value);
-  Reply Write4(uint8_t id, uint16_t address, uint32_t value);
   /// Reboot clears a latched hardware error (and turns torque off).
   Reply Reboot(uint8_t id);
 

@@ -13,6 +13,7 @@
 
 #include "services/camera/camera_service.h"
 #include "services/camera/test_pattern.h"
+#include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/rate_loop.h"
 
@@ -94,7 +95,7 @@ int RunOne(const BenchOptions& options, OutputEncoding encoding, const std::stri
   std::vector<Received> received(config.cameras.size());
   for (size_t i = 0; i < config.cameras.size(); ++i) {
     subscriber.Subscribe<image_t>(
-        aloha::CameraChannel(config.cameras[i].name),
+        CameraChannel(config.cameras[i].name),
         [&received, i](const image_t& msg, const ReceiveInfo& info) {
           Received& r = received[i];
           ++r.frames;

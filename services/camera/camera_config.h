@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "services/common/channels.h"
 #include "services/common/robot_spec.h"
 
 namespace msact::camera {
@@ -31,7 +32,7 @@ enum class OutputEncoding {
 
 /// One camera of the rig. Plain data; ValidateConfig() says whether it can work.
 struct CameraConfig {
-  std::string name;  ///< one of aloha::CameraNames(); publishes on aloha::CameraChannel(name)
+  std::string name;  ///< one of aloha::CameraNames(); publishes on CameraChannel(name)
   SourceKind source = SourceKind::kPattern;
   std::string path;  ///< kV4l2: device path; kVideoFile: file path; kPattern: unused
   int width_px = 640;

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "services/camera/frame_timing.h"
+#include "services/common/channels.h"
 #include "services/common/robot_spec.h"
 #include "services/common/shutdown.h"
 
@@ -54,7 +55,7 @@ CameraService::CameraService(const CameraServiceConfig& config,
     options.reopen_max_delay_us = config_.reopen_max_delay_us;
     Camera entry;
     entry.config = camera;
-    entry.channel = aloha::CameraChannel(camera.name);
+    entry.channel = CameraChannel(camera.name);
     entry.worker = std::make_unique<CaptureWorker>(options, std::move(sources[i]), clock_);
     cameras_.push_back(std::move(entry));
   }

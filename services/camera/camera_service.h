@@ -11,6 +11,7 @@
 #include "services/camera/camera_source.h"
 #include "services/camera/camera_stats.h"
 #include "services/camera/capture_worker.h"
+#include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/rate_loop.h"
 
@@ -43,7 +44,7 @@ struct CameraReport {
 };
 
 /// The camera service: publishes every configured camera as image_t on
-/// aloha::CameraChannel(name) at rate_hz, with the frame's capture time as utime and the
+/// CameraChannel(name) at rate_hz, with the frame's capture time as utime and the
 /// device's frame counter as frame_index, and reports per-camera accounting in the heartbeat.
 ///
 /// Structure: one CaptureWorker (capture thread + one-slot newest-wins buffer) per camera; the

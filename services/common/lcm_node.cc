@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "services/common/channels.h"
 #include "services/common/shutdown.h"
 
 namespace msact {
@@ -147,7 +148,7 @@ service_heartbeat_t LcmNode::MakeHeartbeat() const {
 void LcmNode::PublishHeartbeat() {
   const service_heartbeat_t msg = MakeHeartbeat();
   ++heartbeat_seq_;
-  PublishAsIs("SERVICE_HEARTBEAT", msg);
+  PublishAsIs(kHeartbeatChannel, msg);
 }
 
 void LcmNode::PublishHeartbeatIfDue() {

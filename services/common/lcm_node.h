@@ -41,7 +41,7 @@ std::string DecodeChecked(const void* data, size_t size, Msg* msg) {
 }
 
 /// The default LCM URL: multicast on this host only (ttl=0) with a receive buffer large enough
-/// for raw camera frames (DESIGN.md §6).
+/// for raw camera frames (docs/design.md §6).
 inline constexpr const char* kDefaultLcmUrl =
     "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216";
 

@@ -28,12 +28,6 @@ const std::array<std::string, 4>& CameraNames() {
   return names;
 }
 
-std::string CameraChannel(const std::string& camera_name) {
-  std::string channel = "CAMERA_";
-  for (char c : camera_name) channel += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return channel;
-}
-
 }  // namespace aloha
 
 namespace {

@@ -48,9 +48,6 @@ const std::array<std::string, kNumJoints>& JointNames();
 /// Camera names of the real rig, in their usual order.
 const std::array<std::string, 4>& CameraNames();
 
-/// LCM channel of a camera, e.g. "top" -> "CAMERA_TOP".
-std::string CameraChannel(const std::string& camera_name);
-
 /// The largest magnitude a joint value (position [rad], velocity [rad/s], gripper normalised)
 /// can plausibly have; anything beyond is a corrupt file or message (3e38 has been seen) and is
 /// refused by training and `msact-dataset verify`.

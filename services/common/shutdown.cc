@@ -25,7 +25,6 @@ void InstallShutdownHandlers() {
 }
 
 bool ShutdownRequested() { return g_shutdown_requested != 0; }
-void RequestShutdown() { g_shutdown_requested = 1; }
 void ClearShutdownRequest() { g_shutdown_requested = 0; }
 
 }  // namespace msact

@@ -7,8 +7,6 @@ namespace msact {
 /// A second signal while shutting down restores the default action (so a third one kills).
 void InstallShutdownHandlers();
 bool ShutdownRequested();
-/// Sets the flag as a signal would (tests, or a fatal error in a loop).
-void RequestShutdown();
 /// Clears the flag (tests that run several loops in one process).
 void ClearShutdownRequest();
 

@@ -7,6 +7,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "services/common/channels.h"
 #include "services/common/lcm_wire_check.h"
 #include "services/common/message_validation.h"
 #include "services/common/robot_spec.h"
@@ -54,7 +55,7 @@ LogImportSummary ImportLog(const LogImportConfig& import_config) {
   std::vector<std::string>& cameras_wanted = config.recorder.alignment.camera_names;
   std::vector<std::string> present, missing;
   for (const std::string& camera : cameras_wanted) {
-    (channels.count(aloha::CameraChannel(camera)) > 0 ? present : missing).push_back(camera);
+    (channels.count(CameraChannel(camera)) > 0 ? present : missing).push_back(camera);
   }
   if (present.empty() || (!missing.empty() && !config.cameras_from_log)) {
     std::vector<std::string> in_log;
@@ -74,7 +75,7 @@ LogImportSummary ImportLog(const LogImportConfig& import_config) {
   std::map<std::string, int> camera_index;
   const auto& cameras = config.recorder.alignment.camera_names;
   for (size_t c = 0; c < cameras.size(); ++c) {
-    camera_index[aloha::CameraChannel(cameras[c])] = static_cast<int>(c);
+    camera_index[CameraChannel(cameras[c])] = static_cast<int>(c);
   }
   SeqTracker state_seq;
   RateLimitedLog invalid_log;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "services/common/channels.h"
 #include "services/recorder/episode_files.h"
 
 namespace msact {
@@ -59,7 +60,7 @@ void Recorder::OnState(const arm_state_t& state, int64_t recv_utime, int64_t seq
   std::string error;
   std::optional<AssembledTick> finished = assembler_.AddState(state, recv_utime, &error);
   if (!error.empty()) {
-    Reject("ALOHA_STATE", error, recv_utime);
+    Reject(kStateChannel, error, recv_utime);
     return;
   }
   if (state_ == State::kRecording && seq_gap > 0) meter_->AddStateSeqGap(seq_gap);
@@ -72,13 +73,13 @@ void Recorder::OnState(const arm_state_t& state, int64_t recv_utime, int64_t seq
 void Recorder::OnCommand(const arm_command_t& command, int64_t recv_utime) {
   std::string error;
   if (!assembler_.AddCommand(command, recv_utime, &error)) {
-    Reject("ALOHA_COMMAND", error, recv_utime);
+    Reject(kCommandChannel, error, recv_utime);
   }
 }
 
 void Recorder::OnLeaderState(const arm_state_t& state) {
   std::string error;
-  if (!assembler_.AddLeaderState(state, &error)) Reject("ALOHA_LEADER_STATE", error, state.utime);
+  if (!assembler_.AddLeaderState(state, &error)) Reject(kLeaderStateChannel, error, state.utime);
 }
 
 void Recorder::OnFrame(int camera_index, const image_t& image, int64_t recv_utime) {

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/channels.h"
 #include "services/common/robot_spec.h"
 
 namespace msact {
@@ -28,7 +29,7 @@ RecorderService::RecorderService(LcmNode* node, Recorder* recorder)
   for (size_t c = 0; c < cameras.size(); ++c) {
     const int index = static_cast<int>(c);
     node_->Subscribe<image_t>(
-        aloha::CameraChannel(cameras[c]),
+        CameraChannel(cameras[c]),
         [this, index](const image_t& msg, const ReceiveInfo& info) {
           recorder_->OnFrame(index, msg, info.recv_utime);
         },

@@ -3,17 +3,11 @@
 #include <cstdint>
 #include <string>
 
+#include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/recorder/recorder.h"
 
 namespace msact {
-
-/// Channel names of the recorder's inputs and outputs (DESIGN.md §3).
-inline constexpr const char* kStateChannel = "ALOHA_STATE";
-inline constexpr const char* kLeaderStateChannel = "ALOHA_LEADER_STATE";
-inline constexpr const char* kCommandChannel = "ALOHA_COMMAND";
-inline constexpr const char* kRecorderControlChannel = "RECORDER_CONTROL";
-inline constexpr const char* kRecorderStatusChannel = "RECORDER_STATUS";
 
 /// Connects a Recorder to LCM: subscribes to ALOHA_STATE, ALOHA_COMMAND, ALOHA_LEADER_STATE,
 /// the configured CAMERA_* channels and RECORDER_CONTROL, and publishes RECORDER_STATUS at

@@ -1,5 +1,6 @@
 #include "services/recorder/replay.h"
 
+#include "services/common/channels.h"
 #include "services/common/episode_io.h"
 #include "services/common/robot_spec.h"
 #include "services/common/shutdown.h"
@@ -81,7 +82,7 @@ int64_t EpisodeReplayer::Run() {
       image.width = layout.image_width;
       image.height = layout.image_height;
       image.size = static_cast<int32_t>(image.data.size());
-      node.Publish(aloha::CameraChannel(camera), &image);
+      node.Publish(CameraChannel(camera), &image);
     }
     arm_state_t state;
     state.utime = state_utime;

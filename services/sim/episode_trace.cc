@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "services/common/channels.h"
 #include "services/sim/camera_projection.h"
 
 namespace msact::sim {
@@ -34,10 +35,10 @@ nlohmann::json Pixels(const std::vector<std::array<double, 2>>& points) {
 
 EpisodeTracer::EpisodeTracer(LcmNode* node, std::string camera) : camera_(std::move(camera)) {
   node->Subscribe<attention_points_t>(
-      "POLICY_ATTENTION",
+      kAttentionChannel,
       [this](const attention_points_t& m, const ReceiveInfo&) { points_[m.observation_utime] = m; });
   node->Subscribe<modality_attention_t>(
-      "POLICY_MODALITY_ATTENTION", [this](const modality_attention_t& m, const ReceiveInfo&) {
+      kModalityAttentionChannel, [this](const modality_attention_t& m, const ReceiveInfo&) {
         modality_[m.observation_utime] = m;
       });
 }

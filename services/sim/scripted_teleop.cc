@@ -3,6 +3,7 @@
 #include "msact/arm_command_t.hpp"
 #include "msact/recorder_control_t.hpp"
 #include "msact/sim_control_t.hpp"
+#include "services/common/channels.h"
 #include "services/common/progress.h"
 #include "services/common/shutdown.h"
 
@@ -15,12 +16,12 @@ constexpr int64_t kSilenceLimitUs = 10'000'000;
 ScriptedTeleop::ScriptedTeleop(const ScriptedTeleopConfig& config, const RobotConfig& robot,
                                LcmNode* node)
     : config_(config), robot_(robot), node_(node) {
-  node_->Subscribe<arm_state_t>("ALOHA_STATE", [this](const arm_state_t& msg, const ReceiveInfo&) {
+  node_->Subscribe<arm_state_t>(kStateChannel, [this](const arm_state_t& msg, const ReceiveInfo&) {
     last_state_ = msg;
     have_state_ = true;
   });
   node_->Subscribe<sim_task_status_t>(
-      "SIM_TASK_STATUS",
+      kSimTaskStatusChannel,
       [this](const sim_task_status_t& msg, const ReceiveInfo&) { statuses_.push_back(msg); }, 200);
   node_->SetState(service_heartbeat_t::STATE_RUNNING);
 }
@@ -34,7 +35,7 @@ bool ScriptedTeleop::ResetSim(uint64_t seed) {
   control.step_mode = 0;
   const int64_t give_up = node_->clock().NowUtime() + kSilenceLimitUs;
   while (!ShutdownRequested() && node_->clock().NowUtime() < give_up) {
-    node_->Publish("SIM_CONTROL", &control);
+    node_->Publish(kSimControlChannel, &control);
     statuses_.clear();
     const int64_t retry = node_->clock().NowUtime() + kResetRetryUs;
     while (node_->clock().NowUtime() < retry) {
@@ -61,7 +62,7 @@ void ScriptedTeleop::SendRecorderControl(int8_t command) {
   // The recorder ends the episode itself after exactly the episode's ticks: a STOP sent after
   // the last command would race the sim's next observation.
   control.duration_s = config_.episode_ticks * aloha::kControlPeriodUs / 1e6;
-  node_->Publish("RECORDER_CONTROL", &control);
+  node_->Publish(kRecorderControlChannel, &control);
 }
 
 int ScriptedTeleop::Run() {
@@ -96,7 +97,7 @@ int ScriptedTeleop::Run() {
         command.num_joints = aloha::kNumJoints;
         command.position.assign(commands[next_tick].begin(), commands[next_tick].end());
         command.auth_size = 0;
-        node_->Publish("ALOHA_COMMAND", &command);
+        node_->Publish(kCommandChannel, &command);
         ++next_tick;
         last_progress_utime = command.utime;
       }

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "msact/service_heartbeat_t.hpp"
+#include "services/common/channels.h"
 #include "services/common/shutdown.h"
 
 namespace msact::sim {
@@ -12,18 +13,6 @@ StepMode ParseStepMode(const std::string& name) {
   if (name == "lockstep") return StepMode::kLockstep;
   if (name == "fast") return StepMode::kFast;
   throw std::invalid_argument("unknown step mode '" + name + "' (realtime, lockstep or fast)");
-}
-
-const char* StepModeName(StepMode mode) {
-  switch (mode) {
-    case StepMode::kRealtime:
-      return "realtime";
-    case StepMode::kLockstep:
-      return "lockstep";
-    case StepMode::kFast:
-      return "fast";
-  }
-  return "unknown";
 }
 
 SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot, LcmNode* node,
@@ -39,10 +28,10 @@ SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot,
   }
   BuildSim(config.task);
   node_->Subscribe<arm_command_t>(
-      "ALOHA_COMMAND",
+      kCommandChannel,
       [this](const arm_command_t& msg, const ReceiveInfo& info) { OnCommand(msg, info); }, 100);
   node_->Subscribe<sim_control_t>(
-      "SIM_CONTROL",
+      kSimControlChannel,
       [this](const sim_control_t& msg, const ReceiveInfo& info) { OnControl(msg, info); });
   Reset(config.task, config.seed);
   node_->SetState(service_heartbeat_t::STATE_RUNNING);
@@ -59,7 +48,7 @@ void SimService::BuildSim(TaskId task) {
     const int id = sim_->CameraId(name);
     if (id < 0) throw std::invalid_argument("the scene has no camera '" + name + "'");
     camera_ids_.push_back(id);
-    camera_channels_.push_back(aloha::CameraChannel(name));
+    camera_channels_.push_back(CameraChannel(name));
   }
   if (!camera_ids_.empty()) {
     renderer_ = std::make_unique<OffscreenRenderer>(sim_->model(), config_.image_width_px,
@@ -170,7 +159,7 @@ void SimService::PublishObservation() {
   const bool holding = last_tick_held_;
   state_msg_.status = holding ? arm_state_t::STATUS_HOLDING : arm_state_t::STATUS_OK;
   state_msg_.status_detail = holding ? "no valid command: holding the last one" : "";
-  node_->Publish("ALOHA_STATE", &state_msg_);
+  node_->Publish(kStateChannel, &state_msg_);
   observation_publish_ns_ = clock_->MonotonicNs();
 
   sim_task_status_t status;
@@ -184,7 +173,7 @@ void SimService::PublishObservation() {
   status.success = sim_->max_reward_stage() == kMaxRewardStage;
   status.step_mode = static_cast<int8_t>(mode_);
   status.held_ticks = episode_held_ticks_;
-  node_->Publish("SIM_TASK_STATUS", &status);
+  node_->Publish(kSimTaskStatusChannel, &status);
 }
 
 TickReport SimService::RunTick() {

@@ -26,7 +26,6 @@ namespace msact::sim {
 /// How simulated time advances (values of sim_control_t.STEP_MODE_*).
 enum class StepMode : int8_t { kRealtime = 0, kLockstep = 1, kFast = 2 };
 StepMode ParseStepMode(const std::string& name);
-const char* StepModeName(StepMode mode);
 
 /// Everything msact-sim's LCM loop needs; filled from flags by main.
 struct SimServiceConfig {

@@ -18,6 +18,7 @@
 
 #include "msact/image_t.hpp"
 #include "msact/service_heartbeat_t.hpp"
+#include "services/common/channels.h"
 #include "services/common/clock.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -39,7 +40,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int kPollMs = 100;
-constexpr const char* kHeartbeatChannel = "SERVICE_HEARTBEAT";
 // The detached supervisor tells the waiting `up` how start-up ended with this line.
 constexpr const char* kResultLine = "=RESULT ";
 // `down` waits this much longer than the stack's stop timeouts add up to.
@@ -152,7 +152,9 @@ int RelayStartup(int fd, const RunDir& dir, const std::string& stack) {
 
 // Makes this process the detached supervisor: its own session, stdout and stderr to the log.
 void BecomeDaemon(const RunDir& dir) {
-  setsid();
+  // Its own session, so that the shell that ran `up` closing does not take the stack with it.
+  // Fails only for a process group leader, which a freshly forked child never is.
+  if (setsid() < 0) std::perror("msact-stack: setsid");
   const int null_fd = open("/dev/null", O_RDONLY);
   const int log_fd = open(dir.SupervisorLog().c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   if (null_fd >= 0) dup2(null_fd, STDIN_FILENO);

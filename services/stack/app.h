@@ -95,7 +95,7 @@ int RunNetCheck(const StackEnvironment& env, const NetCheckOptions& options);
 int RunList(const StackEnvironment& env);
 
 /// The URL for a stack split over two hosts: packets reach the local network but no router
-/// beyond it (ttl=1), with receive buffers for raw frames (DESIGN.md §6).
+/// beyond it (ttl=1), with receive buffers for raw frames (docs/design.md §6).
 inline constexpr const char* kTwoHostLcmUrl =
     "udpm://239.255.76.67:7667?ttl=1&recv_buf_size=16777216";
 

@@ -20,7 +20,7 @@ class StackFileError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The host a service runs on in a stack split over two hosts (DESIGN.md §1).
+/// The host a service runs on in a stack split over two hosts (docs/design.md §1).
 enum class HostRole {
   kControlPc,  ///< cameras, arm bridge, recorder: the host wired to the rig (or the sim)
   kGpuHost,    ///< the policy

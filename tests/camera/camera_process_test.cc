@@ -20,6 +20,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "services/camera/test_pattern.h"
+#include "services/common/channels.h"
 #include "services/common/image_codec.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
@@ -118,7 +119,7 @@ TEST_F(CameraProcessTest, PatternAndFileCamerasArriveDecodableGaplessAndCaptureS
   std::map<std::string, std::vector<Received>> frames;
   std::vector<service_heartbeat_t> beats;
   for (const char* camera : {"top", "front"}) {
-    dut.Subscribe<image_t>(aloha::CameraChannel(camera),
+    dut.Subscribe<image_t>(CameraChannel(camera),
                            [&frames, camera](const image_t& m, const ReceiveInfo& info) {
                              frames[camera].push_back({m, info.recv_utime});
                            });

@@ -56,7 +56,7 @@ class CameraServiceTest : public ::testing::Test {
 
   void Listen(const std::string& camera) {
     node_.Subscribe<image_t>(
-        aloha::CameraChannel(camera),
+        CameraChannel(camera),
         [this, camera](const image_t& msg, const ReceiveInfo&) { frames_[camera].push_back(msg); },
         1000);
   }

@@ -7,6 +7,7 @@ msact_add_test(NAME common_unit_test
     lcm_node_test.cc
     message_validation_test.cc
     rate_loop_test.cc
+    channels_test.cc
     robot_spec_test.cc
     seq_tracker_test.cc
     statistics_test.cc

@@ -14,7 +14,6 @@ TEST(RobotSpecTest, LayoutMatchesAct) {
   EXPECT_EQ(aloha::JointNames()[13], "right_gripper");
   EXPECT_TRUE(aloha::IsGripper(13));
   EXPECT_FALSE(aloha::IsGripper(12));
-  EXPECT_EQ(aloha::CameraChannel("left_wrist"), "CAMERA_LEFT_WRIST");
 }
 
 TEST(RobotSpecTest, ShippedFileEqualsBuiltInOriginal) {

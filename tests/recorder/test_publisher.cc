@@ -9,6 +9,7 @@
 #include <set>
 #include <utility>
 
+#include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/rate_loop.h"
 #include "services/common/shutdown.h"
@@ -73,11 +74,11 @@ int main(int argc, char** argv) {
       if (delayed.count({name, k})) {
         delayed_now.push_back(std::move(frame));
       } else {
-        node.PublishAsIs(aloha::CameraChannel(name), frame);
+        node.PublishAsIs(CameraChannel(name), frame);
       }
     }
     node.PublishAsIs("ALOHA_STATE", test_traffic::State(k, utime));
-    for (const image_t& frame : held_back) node.PublishAsIs(aloha::CameraChannel(frame.camera_name), frame);
+    for (const image_t& frame : held_back) node.PublishAsIs(CameraChannel(frame.camera_name), frame);
     held_back = std::move(delayed_now);
     node.PublishAsIs("ALOHA_COMMAND", test_traffic::Command(k, utime));
     node.HandleFor(0);

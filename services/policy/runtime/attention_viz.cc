@@ -5,6 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "services/common/channels.h"
+
 namespace msact::policy {
 
 void DrawAttentionPoints(const std::vector<float>& points_xy, const std::vector<float>& next_xy,
@@ -33,10 +35,10 @@ AttentionViewer::AttentionViewer(const std::string& camera, const std::string& o
                                  int max_frames, LcmNode* node)
     : camera_(camera), out_dir_(out_dir), max_frames_(max_frames) {
   std::filesystem::create_directories(out_dir);
-  node->Subscribe<image_t>(aloha::CameraChannel(camera),
+  node->Subscribe<image_t>(CameraChannel(camera),
                            [this](const image_t& m, const ReceiveInfo&) { OnFrame(m); }, 5);
   node->Subscribe<attention_points_t>(
-      "POLICY_ATTENTION", [this](const attention_points_t& m, const ReceiveInfo&) { OnAttention(m); },
+      kAttentionChannel, [this](const attention_points_t& m, const ReceiveInfo&) { OnAttention(m); },
       5);
 }
 

@@ -11,6 +11,7 @@
 #include "msact/modality_attention_t.hpp"
 #include "msact/policy_status_t.hpp"
 #include "msact/sim_control_t.hpp"
+#include "services/common/channels.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
 #include "services/common/shutdown.h"
@@ -46,14 +47,14 @@ PolicyService::PolicyService(const PolicyServiceConfig& config, PolicyBackend* b
       frame_height_(backend->camera_names().size(), 0),
       stage_samples_(kNumStages) {
   node_->Subscribe<arm_state_t>(
-      "ALOHA_STATE", [this](const arm_state_t& m, const ReceiveInfo& i) { OnState(m, i); }, 1000);
+      kStateChannel, [this](const arm_state_t& m, const ReceiveInfo& i) { OnState(m, i); }, 1000);
   for (const std::string& camera : backend->camera_names()) {
     node_->Subscribe<image_t>(
-        aloha::CameraChannel(camera), [this](const image_t& m, const ReceiveInfo& i) { OnFrame(m, i); },
+        CameraChannel(camera), [this](const image_t& m, const ReceiveInfo& i) { OnFrame(m, i); },
         1000);
   }
   node_->Subscribe<sim_task_status_t>(
-      "SIM_TASK_STATUS",
+      kSimTaskStatusChannel,
       [this](const sim_task_status_t& m, const ReceiveInfo& i) { OnTaskStatus(m, i); }, 1000);
   node_->SetState(service_heartbeat_t::STATE_RUNNING);
 }
@@ -130,7 +131,7 @@ void PolicyService::OnState(const arm_state_t& msg, const ReceiveInfo&) {
     case AssembleStatus::kNoState:
       return;
     case AssembleStatus::kMissingCamera:
-      NoCommand("no frame yet on " + aloha::CameraChannel(camera));
+      NoCommand("no frame yet on " + CameraChannel(camera));
       return;
     case AssembleStatus::kStaleCamera:
       NoCommand("camera " + camera + " is stale or silent (frame more than " +
@@ -161,7 +162,7 @@ void PolicyService::PublishCommand(int64_t tick, int64_t observation_utime, int6
   command.observation_seq = tick;
   command.num_joints = backend_->num_joints();
   command.auth_size = 0;
-  node_->Publish("ALOHA_COMMAND", &command);
+  node_->Publish(kCommandChannel, &command);
   ++commands_published_;
   end_to_end_samples_.push_back((clock_->MonotonicNs() - arrival_ns) / 1e6f);
 }
@@ -180,7 +181,7 @@ void PolicyService::PublishChunkAndAttention(const CompletedInference& done) {
     chunk.actions[i].assign(r.actions.begin() + i * r.num_joints,
                             r.actions.begin() + (i + 1) * r.num_joints);
   }
-  node_->Publish("POLICY_CHUNK", &chunk);
+  node_->Publish(kChunkChannel, &chunk);
   if (!r.modality_intensity.empty()) {
     modality_attention_t modality;
     modality.utime = chunk.utime;
@@ -190,7 +191,7 @@ void PolicyService::PublishChunkAndAttention(const CompletedInference& done) {
     modality.modality_names = r.modality_names;
     modality.token_counts = r.modality_token_counts;
     modality.intensity = r.modality_intensity;
-    node_->Publish("POLICY_MODALITY_ATTENTION", &modality);
+    node_->Publish(kModalityAttentionChannel, &modality);
   }
   const auto& attention = backend_->attention_camera_names();
   if (attention.empty()) return;
@@ -227,7 +228,7 @@ void PolicyService::PublishChunkAndAttention(const CompletedInference& done) {
     }
     points.future_xy.push_back(future);
   }
-  node_->Publish("POLICY_ATTENTION", &points);
+  node_->Publish(kAttentionChannel, &points);
 }
 
 void PolicyService::OnInference(CompletedInference done) {
@@ -286,7 +287,7 @@ void PolicyService::PublishStatusIfDue() {
   policy_status_t status = MakeStatus();
   for (auto& samples : stage_samples_) samples.clear();
   end_to_end_samples_.clear();
-  node_->Publish("POLICY_STATUS", &status);
+  node_->Publish(kPolicyStatusChannel, &status);
   node_->SetMetric("commands_published", static_cast<double>(commands_published_));
   node_->SetMetric("ticks_without_command", static_cast<double>(ticks_without_command_));
   node_->SetMetric("inferences", static_cast<double>(inferences_));

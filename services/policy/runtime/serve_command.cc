@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "msact/arm_command_t.hpp"
+#include "services/common/channels.h"
 #include "services/common/image_codec.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
@@ -126,7 +127,7 @@ class EndToEndSubject {
         node_("memq://", "msact-policy-bench"),
         service_(MakeServiceConfig(), &engine_, &node_, &DefaultClock()) {
     node_.Subscribe<arm_command_t>(
-        "ALOHA_COMMAND", [this](const arm_command_t&, const ReceiveInfo&) {
+        kCommandChannel, [this](const arm_command_t&, const ReceiveInfo&) {
           latencies_ms_.push_back((DefaultClock().MonotonicNs() - published_ns_) / 1e6f);
         });
     Image pattern(width, height, PixelFormat::kRgb8);
@@ -156,10 +157,10 @@ class EndToEndSubject {
     for (const auto& camera : config_.camera_names) {
       frame_.utime = utime;
       frame_.camera_name = camera;
-      node_.Publish(aloha::CameraChannel(camera), &frame_);
+      node_.Publish(CameraChannel(camera), &frame_);
     }
     state_.utime = utime;
-    node_.Publish("ALOHA_STATE", &state_);
+    node_.Publish(kStateChannel, &state_);
     published_ns_ = DefaultClock().MonotonicNs();  // the last input leaves now
     const size_t before = latencies_ms_.size();
     const int64_t give_up_ns = DefaultClock().MonotonicNs() + 120'000'000'000LL;
