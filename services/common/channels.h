@@ -33,6 +33,9 @@ inline constexpr const char* kRecorderControlChannel = "RECORDER_CONTROL";
 inline constexpr const char* kRecorderStatusChannel = "RECORDER_STATUS";
 /// service_heartbeat_t: every process's state and counters, 1 Hz.
 inline constexpr const char* kHeartbeatChannel = "SERVICE_HEARTBEAT";
+/// image_t probes of `msact-stack net-check` between two hosts, and their echoes.
+inline constexpr const char* kNetCheckProbeChannel = "MSACT_NET_CHECK";
+inline constexpr const char* kNetCheckEchoChannel = "MSACT_NET_CHECK_ECHO";
 /// Prefix of the image_t channel of each camera.
 inline constexpr const char* kCameraChannelPrefix = "CAMERA_";
 

@@ -11,10 +11,6 @@
 
 namespace msact::stack {
 
-/// Channels of the multicast check between two hosts (`msact-stack net-check`).
-inline constexpr const char* kNetCheckProbeChannel = "MSACT_NET_CHECK";
-inline constexpr const char* kNetCheckEchoChannel = "MSACT_NET_CHECK_ECHO";
-
 /// A probe size. Probes are image_t frames, the stack's largest messages, so the check
 /// exercises fragmentation and kernel receive buffers exactly as the cameras will.
 struct ProbeSize {

@@ -11,7 +11,7 @@ msact_add_test(NAME common_unit_test
     robot_spec_test.cc
     seq_tracker_test.cc
     statistics_test.cc
-  LIBS msact_common)
+  LIBS msact_common LABELS common)
 target_compile_definitions(common_unit_test PRIVATE
   MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -19,7 +19,7 @@ target_compile_definitions(common_unit_test PRIVATE
 add_executable(msact_lcm_test_peer lcm_test_peer.cc)
 target_link_libraries(msact_lcm_test_peer PRIVATE msact_common msact_project_options)
 msact_add_test(NAME common_multiprocess_test SOURCES lcm_multiprocess_test.cc LIBS msact_common
-               LABELS integration)
+               LABELS "common;integration")
 target_compile_definitions(common_multiprocess_test PRIVATE
   MSACT_LCM_TEST_PEER="$<TARGET_FILE:msact_lcm_test_peer>")
 add_dependencies(common_multiprocess_test msact_lcm_test_peer)

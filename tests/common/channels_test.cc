@@ -18,8 +18,9 @@ TEST(ChannelsTest, EveryChannelHasItsOwnName) {
       kStateChannel,         kLeaderStateChannel,       kCommandChannel,
       kChunkChannel,         kAttentionChannel,         kModalityAttentionChannel,
       kPolicyStatusChannel,  kSimControlChannel,        kSimTaskStatusChannel,
-      kRecorderControlChannel, kRecorderStatusChannel,  kHeartbeatChannel};
-  EXPECT_EQ(names.size(), 12u);
+      kRecorderControlChannel, kRecorderStatusChannel,  kHeartbeatChannel,
+      kNetCheckProbeChannel, kNetCheckEchoChannel};
+  EXPECT_EQ(names.size(), 14u);
   for (const std::string& name : names) {
     EXPECT_NE(name.rfind(kCameraChannelPrefix, 0), 0u) << name << " would collide with a camera";
   }

@@ -9,14 +9,14 @@ msact_add_test(NAME recorder_unit_test
     replay_test.cc
     terminal_session_test.cc
     tick_assembler_test.cc
-  LIBS msact_recorder)
+  LIBS msact_recorder LABELS recorder)
 
 # The sim stand-in for the multi-process tests.
 add_executable(msact_recorder_test_publisher test_publisher.cc)
 target_link_libraries(msact_recorder_test_publisher PRIVATE msact_common msact_project_options)
 
 msact_add_test(NAME recorder_integration_test SOURCES recorder_integration_test.cc
-               LIBS msact_recorder TIMEOUT 120 LABELS integration)
+               LIBS msact_recorder TIMEOUT 120 LABELS "recorder;integration")
 target_compile_definitions(recorder_integration_test PRIVATE
   MSACT_RECORDER_TEST_PUBLISHER="$<TARGET_FILE:msact_recorder_test_publisher>"
   MSACT_RECORDER_BIN="$<TARGET_FILE:msact-recorder>")

@@ -8,11 +8,11 @@ msact_add_test(NAME sim_unit_test
     scripted_demo_test.cc
     task_rules_test.cc
     visual_disturbance_test.cc
-  LIBS msact_sim)
+  LIBS msact_sim LABELS sim)
 target_compile_definitions(sim_unit_test PRIVATE MSACT_ALOHA_REFERENCE_DIR="${aloha_reference}")
 
 msact_add_test(NAME sim_service_test SOURCES sim_service_test.cc LIBS msact_sim
-               LABELS integration)
+               LABELS "sim;integration")
 target_compile_definitions(sim_service_test PRIVATE MSACT_SIM_BINARY="$<TARGET_FILE:msact-sim>")
 add_dependencies(sim_service_test msact-sim)
 
@@ -20,7 +20,7 @@ add_dependencies(sim_service_test msact-sim)
 # three real processes on udpm.
 if(TARGET msact-recorder)
   msact_add_test(NAME sim_record_test SOURCES scripted_teleop_record_test.cc LIBS msact_sim
-                 LABELS integration)
+                 LABELS "sim;integration")
   target_compile_definitions(sim_record_test PRIVATE
     MSACT_SIM_BINARY="$<TARGET_FILE:msact-sim>"
     MSACT_RECORDER_BINARY="$<TARGET_FILE:msact-recorder>")

@@ -88,5 +88,21 @@ TEST(OffscreenRendererTest, BufferAndShadowMapAreSizedToTheImages) {
                std::invalid_argument);
 }
 
+// The smaller buffer changes no pixel: the experiments' evaluations rendered with the model's
+// buffer before it, and the frames a policy sees must not depend on the build.
+TEST(OffscreenRendererTest, AnImageSizedBufferRendersTheSamePixelsAsTheModelsBuffer) {
+  AlohaSim sim({}, TaskId::kTransferCube, RobotConfig::OriginalAloha());
+  sim.Reset(3);
+  const mjModel* model = sim.model();
+  OffscreenRenderer full(model, model->vis.global.offwidth, model->vis.global.offheight);
+  OffscreenRenderer sized(model, 160, 120);
+  for (const char* camera : {"top", "front"}) {
+    Image a, b;
+    full.Render(sim.data(), sim.CameraId(camera), 160, 120, &a);
+    sized.Render(sim.data(), sim.CameraId(camera), 160, 120, &b);
+    EXPECT_EQ(a.data, b.data) << camera;
+  }
+}
+
 }  // namespace
 }  // namespace msact::sim

@@ -27,7 +27,6 @@ std::vector<std::string> SplitList(const std::string& text) {
 CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   CLI::App* cmd = app.add_subcommand("train", "Train act / sa / msact on ACT-format episodes");
   TrainConfig& c = flags->config;
-  ModelConfig& m = c.model;
   cmd->add_option("--episodes", c.episode_dir, "directory of episode_*.hdf5")->required();
   cmd->add_option("--output", c.output_dir, "run directory (checkpoints, metrics, curve)")
       ->required();
@@ -39,9 +38,10 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
                   "resize frames to HxW [px] (default: as stored; smaller for CPU machines)");
   cmd->add_option("--model-config", flags->model_config_json,
                   "ModelConfig JSON file (e.g. a checkpoint's config.json \"model\") as the base");
-  cmd->add_option("--chunk-size", m.chunk_size, "K, predicted steps");
-  cmd->add_option("--kl-weight", m.kl_weight, "beta");
-  cmd->add_option("--attention-loss-weight", m.attention_loss_weight, "weight of L_att");
+  cmd->add_option("--chunk-size", flags->chunk_size, "K, predicted steps (over --model-config)");
+  cmd->add_option("--kl-weight", flags->kl_weight, "beta (over --model-config)");
+  cmd->add_option("--attention-loss-weight", flags->attention_loss_weight,
+                  "weight of L_att (over --model-config)");
   cmd->add_option("--steps", c.steps, "total optimisation steps");
   cmd->add_option("--batch", c.batch_size, "batch size");
   cmd->add_option("--lr", c.lr, "AdamW learning rate");
@@ -70,8 +70,7 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   return cmd;
 }
 
-int RunTrainCommand(const TrainFlags& flags) {
-  SetupLogging("msact-policy-train", flags.log_level);
+TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
   TrainConfig config = flags.config;
   ModelConfig& m = config.model;
   if (!flags.model_config_json.empty()) {
@@ -81,6 +80,9 @@ int RunTrainCommand(const TrainFlags& flags) {
         std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
     m = base;
   }
+  if (flags.chunk_size) m.chunk_size = *flags.chunk_size;
+  if (flags.kl_weight) m.kl_weight = *flags.kl_weight;
+  if (flags.attention_loss_weight) m.attention_loss_weight = *flags.attention_loss_weight;
   m.variant = ParseVariant(flags.variant);
   config.precision = ParsePrecision(flags.precision);
   m.camera_names = SplitList(flags.cameras);
@@ -96,7 +98,12 @@ int RunTrainCommand(const TrainFlags& flags) {
       throw PolicyConfigError(std::string("--image: ") + error.what());
     }
   }
-  const TrainSummary summary = Train(config);
+  return config;
+}
+
+int RunTrainCommand(const TrainFlags& flags) {
+  SetupLogging("msact-policy-train", flags.log_level);
+  const TrainSummary summary = Train(ResolveTrainConfig(flags));
   spdlog::info("final train loss {:.4f}, validation {:.4f}", summary.final_train_loss,
                summary.final_validation_loss);
   return 0;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -16,11 +17,19 @@ struct TrainFlags {
   std::string attention_cameras;  ///< empty: DefaultAttentionCameras
   std::string image;              ///< "HxW" override; empty: as stored
   std::string model_config_json;  ///< a ModelConfig JSON file as the base of the model settings
+  // Model settings given as flags: they win over the file's (they are what the command line
+  // asks for, e.g. the experiment's msact_no_latt variant passes --attention-loss-weight 0).
+  std::optional<int> chunk_size;
+  std::optional<double> kl_weight;
+  std::optional<double> attention_loss_weight;
   std::string precision = "fp32";
   std::string log_level = "info";
 };
 CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags);
-/// Builds the TrainConfig, runs Train, returns the exit code (0 on success). Configuration
+/// The TrainConfig the flags ask for: the --model-config file (else the defaults), then every
+/// model setting given as a flag. @throws PolicyConfigError.
+TrainConfig ResolveTrainConfig(const TrainFlags& flags);
+/// Runs Train on ResolveTrainConfig(flags), returns the exit code (0 on success). Configuration
 /// errors throw PolicyConfigError; data/checkpoint errors their own exceptions.
 int RunTrainCommand(const TrainFlags& flags);
 

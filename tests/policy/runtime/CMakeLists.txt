@@ -3,12 +3,13 @@ msact_add_test(NAME policy_runtime_test
     observation_assembler_test.cc
     policy_service_test.cc
     temporal_ensembler_test.cc
-  LIBS msact_policy_runtime)
+  LIBS msact_policy_runtime LABELS policy)
 
 if(TARGET msact-policy AND TARGET msact-sim)
   find_package(nlohmann_json REQUIRED)
   msact_add_test(NAME policy_e2e_test SOURCES policy_e2e_test.cc
-                 LIBS msact_common nlohmann_json::nlohmann_json LABELS integration TIMEOUT 600)
+                 LIBS msact_common nlohmann_json::nlohmann_json LABELS "policy;integration"
+                 TIMEOUT 600)
   target_compile_definitions(policy_e2e_test PRIVATE
     MSACT_SIM_BINARY="$<TARGET_FILE:msact-sim>"
     MSACT_POLICY_BINARY="$<TARGET_FILE:msact-policy>")

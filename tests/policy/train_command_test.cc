@@ -1,0 +1,50 @@
+#include "services/policy/train/train_command.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "tests/common/test_support.h"
+
+namespace msact::policy {
+namespace {
+
+TrainConfig Resolve(std::vector<std::string> args) {
+  CLI::App app("test");
+  TrainFlags flags;
+  AddTrainCommand(app, &flags);
+  args.insert(args.begin(), {"msact-policy", "train", "--episodes", "e", "--output", "o"});
+  std::vector<const char*> argv;
+  for (const std::string& arg : args) argv.push_back(arg.c_str());
+  app.parse(static_cast<int>(argv.size()), argv.data());
+  return ResolveTrainConfig(flags);
+}
+
+// The model file is the base; a model setting given as a flag wins. The file used to replace
+// the flags, so the experiment's msact_no_latt (--attention-loss-weight 0 with the protocol's
+// --model-config) would have trained with L_att after all.
+TEST(TrainCommandTest, ModelSettingsGivenAsFlagsWinOverTheModelConfigFile) {
+  testing::ScopedTempDir dir("msact_train_command");
+  const std::string file = (dir.path() / "model.json").string();
+  std::ofstream(file) << R"({"chunk_size": 50, "kl_weight": 20.0, "hidden_dim": 64,
+                             "attention_loss_weight": 2.0})";
+  const TrainConfig from_file = Resolve({"--model-config", file});
+  EXPECT_EQ(from_file.model.chunk_size, 50);
+  EXPECT_EQ(from_file.model.kl_weight, 20.0);
+  EXPECT_EQ(from_file.model.attention_loss_weight, 2.0);
+  EXPECT_EQ(from_file.model.hidden_dim, 64);
+
+  const TrainConfig flags_win = Resolve({"--model-config", file, "--attention-loss-weight", "0",
+                                         "--kl-weight", "10", "--chunk-size", "20"});
+  EXPECT_EQ(flags_win.model.attention_loss_weight, 0.0);
+  EXPECT_EQ(flags_win.model.kl_weight, 10.0);
+  EXPECT_EQ(flags_win.model.chunk_size, 20);
+  EXPECT_EQ(flags_win.model.hidden_dim, 64) << "what no flag names stays the file's";
+
+  const TrainConfig defaults = Resolve({"--attention-loss-weight", "0"});
+  EXPECT_EQ(defaults.model.attention_loss_weight, 0.0);
+  EXPECT_EQ(defaults.model.chunk_size, ModelConfig{}.chunk_size);
+}
+
+}  // namespace
+}  // namespace msact::policy
