@@ -21,7 +21,7 @@ inline constexpr const char* kChunkChannel = "POLICY_CHUNK";
 inline constexpr const char* kAttentionChannel = "POLICY_ATTENTION";
 /// modality_attention_t: the decoder's cross-attention share per input modality.
 inline constexpr const char* kModalityAttentionChannel = "POLICY_MODALITY_ATTENTION";
-/// policy_status_t: per-stage latency of the policy, 1 Hz.
+/// policy_status_t: per-stage latency of the policy, 2 Hz.
 inline constexpr const char* kPolicyStatusChannel = "POLICY_STATUS";
 /// sim_control_t: reset the sim to a task and seed, switch its step mode.
 inline constexpr const char* kSimControlChannel = "SIM_CONTROL";
