@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "services/common/hdf5_handle.h"
@@ -366,13 +367,10 @@ struct EpisodeWriter::Impl {
     }
     ::close(fd);
     if (reserve_error == EOPNOTSUPP || reserve_error == ENOSYS) {
-      struct statvfs fs {};
-      if (::statvfs(partial.c_str(), &fs) == 0 &&
-          static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize < bytes) {
-        throw EpisodeWriteError(DiskFullMessage(bytes, static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize));
-      }
+      const std::optional<uint64_t> free = FreeBytesAt(partial);
+      if (free && *free < bytes) throw EpisodeWriteError(DiskFullMessage(bytes, *free));
     } else if (reserve_error == ENOSPC || reserve_error == EDQUOT) {
-      throw EpisodeWriteError(DiskFullMessage(bytes, FreeBytesAt(partial)));
+      throw EpisodeWriteError(DiskFullMessage(bytes, FreeBytesAt(partial).value_or(0)));
     } else if (reserve_error != 0) {
       throw EpisodeWriteError("cannot reserve space: " + std::string(std::strerror(reserve_error)));
     }
@@ -384,9 +382,11 @@ struct EpisodeWriter::Impl {
            " KiB free (No space left on device)";
   }
 
-  static uint64_t FreeBytesAt(const std::string& path) {
+  // [bytes] free to this user on the file system holding `path`; nullopt when unknown.
+  static std::optional<uint64_t> FreeBytesAt(const std::string& path) {
     struct statvfs fs {};
-    return ::statvfs(path.c_str(), &fs) == 0 ? static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize : 0;
+    if (::statvfs(path.c_str(), &fs) != 0) return std::nullopt;
+    return static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
   }
 };
 
