@@ -161,6 +161,7 @@ std::string Validate(const attention_points_t& msg) {
       .Length(msg.camera_names, msg.num_cameras, "camera_names")
       .Length(msg.image_width, msg.num_cameras, "image_width")
       .Length(msg.image_height, msg.num_cameras, "image_height")
+      .Length(msg.frame_utime, msg.num_cameras, "frame_utime")
       .Require(msg.points_xy.size() == static_cast<size_t>(msg.num_cameras) &&
                    msg.points_px.size() == static_cast<size_t>(msg.num_cameras) &&
                    msg.future_xy.size() == static_cast<size_t>(msg.num_cameras),

@@ -81,6 +81,7 @@ attention_points_t MakeAttention() {
   m.camera_names = {"top"};
   m.image_width = {640};
   m.image_height = {480};
+  m.frame_utime = {9};
   m.points_xy = {{{0.1f, 0.2f}, {0.3f, 0.4f}}};
   m.points_px = {{{64.f, 96.f}, {192.f, 192.f}}};
   m.future_xy = {{{{0.1f, 0.2f}, {0.3f, 0.4f}}, {{0.1f, 0.2f}, {0.3f, 0.4f}},

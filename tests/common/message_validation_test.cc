@@ -187,10 +187,14 @@ TEST(MessageValidationTest, AttentionPointShapesAreChecked) {
   m.camera_names = {"top"};
   m.image_width = {640};
   m.image_height = {480};
+  m.frame_utime = {1};
   m.points_xy = {{{0.5f, 0.5f}}};
   m.points_px = {{{320.f, 240.f}}};
   m.future_xy = {{{{0.5f, 0.5f}}, {{0.6f, 0.5f}}}};
   EXPECT_EQ(Validate(m), "");
+  m.frame_utime.clear();
+  EXPECT_NE(Validate(m), "");
+  m.frame_utime = {1};
   m.future_xy[0].pop_back();
   EXPECT_NE(Validate(m), "");
   m.future_xy = {{{{0.5f, 0.5f}}, {{std::nanf(""), 0.5f}}}};

@@ -9,8 +9,11 @@ trap 'rm -rf "$SCRATCH"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
 list=$("$ROOT/deploy/msact-stack" list)
-for stack in sim-eval sim-record real-teleop-record real-policy; do
+for stack in sim-eval sim-record real-teleop-record real-teleop-browser real-policy; do
   grep -q "^$stack: " <<<"$list" || fail "msact-stack list does not show $stack: $list"
+  # Every stack serves the live view.
+  MSACT_CHECKPOINT=/srv/ckpt "$ROOT/deploy/msact-stack" up "$stack" --dry-run --run-dir "$SCRATCH/run" \
+    | grep -q "^  viewer .*msact-viewer --listen" || fail "$stack starts no viewer"
 done
 dry=$("$ROOT/deploy/msact-stack" up sim-record --dry-run --run-dir "$SCRATCH/run")
 grep -q "teleop \[any, heartbeat msact-sim-scripted-teleop, restart never\]" <<<"$dry" \

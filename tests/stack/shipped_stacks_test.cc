@@ -70,7 +70,7 @@ TEST(ShippedStacksTest, ShippedCommandsNameBuiltExecutablesAndFlagsTheyTake) {
       ++commands;
     }
   }
-  EXPECT_EQ(commands, 11);
+  EXPECT_EQ(commands, 19);
 }
 
 TEST(ShippedStacksTest, FlagMatchingIsByWholeWord) {

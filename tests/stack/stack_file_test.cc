@@ -234,7 +234,7 @@ TEST_F(StackFileTest, EveryShippedStackParses) {
       EXPECT_FALSE(service.heartbeat.empty()) << service.name;
     }
   }
-  EXPECT_EQ(files, 4);
+  EXPECT_EQ(files, 5);
 }
 
 }  // namespace

@@ -106,6 +106,8 @@ inline std::filesystem::path FitSimEvalToTinyCheckpoint(const std::filesystem::p
   setenv("MSACT_CHECKPOINT", checkpoint.c_str(), 1);
   setenv("MSACT_IMAGE", "48x64", 1);
   setenv("MSACT_POLICY_THREADS", "1", 1);
+  // Port 0: a free one, so tests beside a running stack do not fight over 8080.
+  setenv("MSACT_VIEWER_LISTEN", "127.0.0.1:0", 1);
   return checkpoint;
 }
 

@@ -63,9 +63,10 @@ TEST_F(StackUpTest, SimEvalReportsEveryHeartbeatSurvivesAKilledServiceAndLeavesN
   ASSERT_TRUE(WaitUntil([&] { return Contains(SupervisorLog(), "startup: "); }, 90))
       << SupervisorLog();
   const std::string started = SupervisorLog();
-  EXPECT_TRUE(Contains(started, "startup: 2 of 2 services report heartbeats")) << started;
+  EXPECT_TRUE(Contains(started, "startup: 3 of 3 services report heartbeats")) << started;
   EXPECT_TRUE(Contains(started, "sim: heartbeat RUNNING after")) << started;
   EXPECT_TRUE(Contains(started, "policy: heartbeat RUNNING after")) << started;
+  EXPECT_TRUE(Contains(started, "viewer: heartbeat RUNNING after")) << started;
 
   EXPECT_EQ(Stack({"status", "sim-eval", "--run-dir", run_dir, "--once"}), 0) << output_;
   EXPECT_TRUE(Contains(output_, "supervisor on ")) << output_;

@@ -66,6 +66,7 @@ void InferenceWorker::Loop() {
     done.observation_seq = observation.state_seq;
     done.observation_utime = observation.state_utime;
     done.arrival_ns = observation.arrival_ns;
+    for (const image_t& frame : observation.frames) done.frame_utime.push_back(frame.utime);
     done.start_ns = DefaultClock().MonotonicNs();
     try {
       done.result = backend_->Infer(observation);

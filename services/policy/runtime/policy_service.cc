@@ -210,6 +210,7 @@ void PolicyService::PublishChunkAndAttention(const CompletedInference& done) {
     points.camera_names.push_back(attention[a]);
     points.image_width.push_back(width);
     points.image_height.push_back(height);
+    points.frame_utime.push_back(c < done.frame_utime.size() ? done.frame_utime[c] : 0);
     std::vector<std::vector<float>> now(points.num_points), now_px(points.num_points);
     for (int n = 0; n < points.num_points; ++n) {
       const float x = r.current_points[a][2 * n], y = r.current_points[a][2 * n + 1];

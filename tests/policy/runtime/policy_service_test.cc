@@ -234,6 +234,10 @@ TEST_F(PolicyServiceTest, AttentionPointsCarryNormalisedAndPixelCoordinates) {
   EXPECT_FLOAT_EQ(a.points_px[0][1][0], 0.75f * 7);
   EXPECT_FLOAT_EQ(a.points_px[0][1][1], 1.0f * 5);
   EXPECT_EQ(a.num_future_steps, kSteps);
+  // The capture time of the frame the points were computed on (the state's is 2 ms later),
+  // so a viewer draws them over that frame.
+  EXPECT_EQ(a.frame_utime[0], 1'000'000'000 - 2000);
+  EXPECT_EQ(a.observation_utime, 1'000'000'000);
 }
 
 }  // namespace
