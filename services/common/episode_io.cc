@@ -41,7 +41,8 @@ std::string Hdf5ErrorMessage() {
 
 namespace {
 
-constexpr int kFormatVersion = 1;
+// 2: compressed files say their JpegColour (msact_jpeg_colour); 1 wrote kStandard without it.
+constexpr int kFormatVersion = 2;
 constexpr hsize_t kJointChunkTicks = 64;
 constexpr hsize_t kJpegChunkBytes = 1 << 16;
 
@@ -140,7 +141,7 @@ bool ReadStringAttribute(hid_t object, const std::string& name, std::string* val
 bool IsLayoutAttribute(const std::string& name) {
   static const char* kLayout[] = {"sim",          "compress",   "task",
                                   "robot_config", "camera_names", "msact_format_version",
-                                  "num_ticks",    "msact_complete"};
+                                  "num_ticks",    "msact_complete", "msact_jpeg_colour"};
   return std::find(std::begin(kLayout), std::end(kLayout), name) != std::end(kLayout);
 }
 
@@ -306,6 +307,7 @@ struct EpisodeWriter::Impl {
   RowAppender compress_len;  // (T, num_cameras) while writing; see Close()
   ImageCodec codec;
   std::vector<uint8_t> jpeg_buffer;
+  Image transcode_buffer;  // a camera's JPEG decoded, to re-encode it in ALOHA's colours
   int64_t num_ticks = 0;
   int flush_interval_ticks = 1;  // set by the constructor
   size_t largest_jpeg_bytes = 0;  // of any frame so far: the JPEG tick size estimate
@@ -332,6 +334,10 @@ struct EpisodeWriter::Impl {
               WriteStringAttribute(root, "robot_config", m.robot_config_json) &&
               WriteStringAttribute(root, "camera_names", JoinNames(layout.camera_names)) &&
               WriteInt64Attribute(root, "msact_format_version", kFormatVersion) &&
+              (layout.storage != ImageStorage::kJpeg ||
+               WriteStringAttribute(root, "msact_jpeg_colour",
+                                    layout.jpeg_colour == JpegColour::kAloha ? "aloha"
+                                                                             : "standard")) &&
               WriteInt64Attribute(root, "num_ticks", num_ticks) &&
               WriteBoolAttribute(root, "msact_complete", complete);
     for (const auto& [key, value] : m.text) ok = ok && WriteStringAttribute(root, key, value);
@@ -514,12 +520,23 @@ void EpisodeWriter::Append(const EpisodeTick& tick) {
       } else {
         const uint8_t* jpeg = frame.data;
         size_t jpeg_size = frame.size;
-        if (!frame.is_jpeg) {
-          if (frame.size != raw_size) {
-            throw std::invalid_argument("EpisodeWriter: raw frame of " + camera + " wrong size");
+        // ALOHA's convention: the RGB bytes are encoded as if they were BGR (see JpegColour).
+        const bool aloha = layout.jpeg_colour == JpegColour::kAloha;
+        const uint8_t* rgb = frame.data;
+        if (frame.is_jpeg && aloha && !frame.in_layout_colour) {
+          impl.codec.DecodeJpeg(frame.data, frame.size, PixelFormat::kRgb8, &impl.transcode_buffer);
+          if (impl.transcode_buffer.width != layout.image_width ||
+              impl.transcode_buffer.height != layout.image_height) {
+            throw std::invalid_argument("EpisodeWriter: JPEG frame of " + camera + " wrong size");
           }
-          ImageView view{layout.image_width, layout.image_height, PixelFormat::kRgb8,
-                         layout.image_width * 3, frame.data};
+          rgb = impl.transcode_buffer.data.data();
+        } else if (!frame.is_jpeg && frame.size != raw_size) {
+          throw std::invalid_argument("EpisodeWriter: raw frame of " + camera + " wrong size");
+        }
+        if (!frame.is_jpeg || (aloha && !frame.in_layout_colour)) {
+          ImageView view{layout.image_width, layout.image_height,
+                         aloha ? PixelFormat::kBgr8 : PixelFormat::kRgb8, layout.image_width * 3,
+                         rgb};
           impl.codec.EncodeJpeg(view, layout.jpeg_quality, &impl.jpeg_buffer);
           jpeg = impl.jpeg_buffer.data();
           jpeg_size = impl.jpeg_buffer.size();
@@ -711,6 +728,17 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
   impl.metadata.sim = ReadNumberAttribute(root, "sim", &number) && number != 0;
   const bool compressed = ReadNumberAttribute(root, "compress", &number) && number != 0;
   impl.layout.storage = compressed ? ImageStorage::kJpeg : ImageStorage::kRaw;
+  std::string jpeg_colour;
+  if (ReadStringAttribute(root, "msact_jpeg_colour", &jpeg_colour)) {
+    if (jpeg_colour != "aloha" && jpeg_colour != "standard") {
+      impl.Fail("attribute msact_jpeg_colour is '" + jpeg_colour + "', not aloha or standard");
+    }
+    impl.layout.jpeg_colour = jpeg_colour == "aloha" ? JpegColour::kAloha : JpegColour::kStandard;
+  } else {
+    // ALOHA's own files say nothing; msact's first format wrote ordinary JPEG colours.
+    const bool written_by_msact = ReadNumberAttribute(root, "msact_format_version", &number);
+    impl.layout.jpeg_colour = written_by_msact ? JpegColour::kStandard : JpegColour::kAloha;
+  }
   if (ReadNumberAttribute(root, "msact_complete", &number)) impl.complete = number != 0;
   double flushed_ticks = -1;
   ReadNumberAttribute(root, "num_ticks", &flushed_ticks);
@@ -919,23 +947,31 @@ std::vector<uint8_t> EpisodeReader::ReadStoredFrame(const std::string& camera, i
   return bytes;
 }
 
-void EpisodeReader::ReadFrame(const std::string& camera, int64_t tick, Image* out) const {
-  std::vector<uint8_t> bytes = ReadStoredFrame(camera, tick);
-  const EpisodeLayout& layout = impl_->layout;
+void DecodeStoredFrame(const EpisodeLayout& layout, const std::vector<uint8_t>& stored,
+                       ImageCodec* codec, Image* out) {
   if (layout.storage == ImageStorage::kJpeg) {
-    try {
-      impl_->codec.DecodeJpeg(bytes.data(), bytes.size(), PixelFormat::kRgb8, out);
-    } catch (const ImageCodecError& error) {
-      impl_->Fail("frame " + std::to_string(tick) + " of /observations/images/" + camera + ": " +
-                  error.what());
-    }
+    // Decoding ALOHA's colours as BGR yields the RGB array they were encoded from.
+    const bool aloha = layout.jpeg_colour == JpegColour::kAloha;
+    codec->DecodeJpeg(stored.data(), stored.size(), aloha ? PixelFormat::kBgr8 : PixelFormat::kRgb8,
+                      out);
+    out->format = PixelFormat::kRgb8;
     return;
   }
   if (out->width != layout.image_width || out->height != layout.image_height ||
       out->format != PixelFormat::kRgb8) {
     *out = Image(layout.image_width, layout.image_height, PixelFormat::kRgb8);
   }
-  out->data = std::move(bytes);
+  out->data = stored;
+}
+
+void EpisodeReader::ReadFrame(const std::string& camera, int64_t tick, Image* out) const {
+  const std::vector<uint8_t> bytes = ReadStoredFrame(camera, tick);
+  try {
+    DecodeStoredFrame(impl_->layout, bytes, &impl_->codec, out);
+  } catch (const ImageCodecError& error) {
+    impl_->Fail("frame " + std::to_string(tick) + " of /observations/images/" + camera + ": " +
+                error.what());
+  }
 }
 
 }  // namespace msact

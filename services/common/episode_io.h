@@ -11,6 +11,8 @@
 
 namespace msact {
 
+class ImageCodec;
+
 /// Thrown when an episode file cannot be read: missing, not HDF5, truncated, or not in ACT's
 /// layout. what() names the file and, where one is at fault, the dataset.
 class EpisodeFormatError : public std::runtime_error {
@@ -30,6 +32,18 @@ class EpisodeWriteError : public std::runtime_error {
 /// `/compress_len` (num_cameras, T) with each frame's byte count).
 enum class ImageStorage { kRaw, kJpeg };
 
+/// What the RGB values of a stored JPEG mean. ALOHA's recorder (and so ACT's successor loaders,
+/// which decode with `cv2.imdecode`) hands the RGB array to `cv2.imencode`, which takes it for
+/// BGR: its JPEGs decode under OpenCV to the RGB array itself, and show red and blue swapped in
+/// any other viewer.
+///  - kAloha: that convention; a loader using cv2 gets the same arrays as from raw storage.
+///    Frames that arrive as JPEG from a camera are re-encoded to follow it.
+///  - kStandard: ordinary JPEG colours; a camera's JPEG is stored byte for byte, and cv2-based
+///    loaders see red and blue swapped.
+/// Stored as the root attribute `msact_jpeg_colour` ("aloha", "standard"); a compressed file
+/// without it is ALOHA's own (kAloha) unless msact wrote it (format version 1: kStandard).
+enum class JpegColour { kAloha, kStandard };
+
 /// Shape of one episode: what every tick holds.
 struct EpisodeLayout {
   std::vector<std::string> camera_names;  ///< datasets /observations/images/<name>
@@ -37,7 +51,8 @@ struct EpisodeLayout {
   int image_width = 640;                  ///< [px]
   int num_joints = 14;                    ///< ACT layout (see robot_spec.h)
   ImageStorage storage = ImageStorage::kRaw;
-  int jpeg_quality = 90;  ///< 1..100, for kJpeg when frames arrive raw
+  int jpeg_quality = 90;  ///< 1..100, for kJpeg when frames arrive raw (or are re-encoded)
+  JpegColour jpeg_colour = JpegColour::kAloha;  ///< for kJpeg
 };
 
 /// Episode-level facts stored as root attributes. `sim` is ACT's own attribute; the others are
@@ -58,6 +73,10 @@ struct EpisodeFrame {
   bool is_jpeg = false;      ///< true: `data` holds one JPEG image of the layout's size
   int64_t capture_utime = 0; ///< [us since epoch]
   bool dropped = false;      ///< no fresh frame this tick; data repeats the previous frame
+  /// With is_jpeg: the JPEG already follows the layout's JpegColour (copied from another
+  /// episode, as repair does) and is written byte for byte. Otherwise a JPEG is taken to be in
+  /// standard colours, as cameras send it.
+  bool in_layout_colour = false;
 };
 
 /// One 50 Hz tick of a demonstration. Arrays have layout.num_joints entries.
@@ -161,5 +180,12 @@ class EpisodeReader {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Decodes a frame's stored bytes (EpisodeReader::ReadStoredFrame) into RGB8 (height x width x
+/// 3), as `layout` stores frames: raw, or JPEG in either JpegColour. For readers that read bytes
+/// under a lock and decode outside it; `codec` is the caller's (one per thread).
+/// @throws ImageCodecError.
+void DecodeStoredFrame(const EpisodeLayout& layout, const std::vector<uint8_t>& stored,
+                       ImageCodec* codec, Image* out);
 
 }  // namespace msact

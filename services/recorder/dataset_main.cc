@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   info->add_option("dir", dir)->required()->check(CLI::ExistingDirectory);
   CLI::App* verify = app.add_subcommand("verify", "read every file fully and name what is wrong");
   verify->add_option("dir", dir)->required()->check(CLI::ExistingDirectory);
+  bool act = false;
+  verify->add_flag("--act", act, "also warn about what ACT's own loaders cannot take");
   CLI::App* stats = app.add_subcommand("stats", "state/action statistics training will use");
   stats->add_option("dir", dir)->required()->check(CLI::ExistingDirectory);
   std::string json_path;
@@ -28,7 +30,12 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*verify) {
-      const std::vector<VerifyIssue> issues = VerifyDataset(dir);
+      std::vector<VerifyIssue> issues = VerifyDataset(dir);
+      if (act) {
+        for (VerifyIssue& warning : ActLoaderWarnings(dir, SummarizeDataset(dir))) {
+          issues.push_back(std::move(warning));
+        }
+      }
       int fatal = 0;
       for (const VerifyIssue& issue : issues) {
         std::cout << (issue.fatal ? "ERROR   " : "WARNING ") << issue.path << ": "

@@ -97,8 +97,9 @@ std::string FormatDatasetInfo(const std::vector<EpisodeSummary>& episodes) {
   int64_t total_ticks = 0;
   int usable = 0;
   out << std::left << std::setw(24) << "file" << std::right << std::setw(7) << "ticks"
-      << std::setw(8) << "sec" << std::setw(8) << "Hz" << std::setw(10) << "gap_ms"
-      << std::setw(9) << "dropped" << "  images  cameras / notes\n";
+      << std::setw(8) << "sec" << std::setw(8) << "Hz" << std::setw(10) << "gap_ms" << std::setw(9)
+      << "dropped"
+      << "  images  cameras / notes\n";
   for (const EpisodeSummary& e : episodes) {
     const std::string name = e.path.substr(e.path.find_last_of('/') + 1);
     out << std::left << std::setw(24) << name << std::right;
@@ -193,10 +194,12 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
         const std::vector<float> values = reader.ReadJointArray(name);
         for (size_t i = 0; i < values.size(); ++i) {
           if (!std::isfinite(values[i]) || std::abs(values[i]) > aloha::kMaxPlausibleJointValue) {
-            fail(std::string(name) + (std::isfinite(values[i]) ? " holds an absurd value (" +
-                                                                     std::to_string(values[i]) + ")"
-                                                               : " is not finite") +
-                 " at tick " + std::to_string(i / joints) + ", joint " + JointName(i % joints, joints));
+            fail(std::string(name) +
+                 (std::isfinite(values[i])
+                      ? " holds an absurd value (" + std::to_string(values[i]) + ")"
+                      : " is not finite") +
+                 " at tick " + std::to_string(i / joints) + ", joint " +
+                 JointName(i % joints, joints));
             break;
           }
         }
@@ -266,7 +269,8 @@ DatasetStatistics ComputeDatasetStatistics(const std::string& dir) {
     qpos.Add(reader.ReadJointArray("qpos"), joints);
     action.Add(reader.ReadJointArray("action"), joints);
     const int64_t ticks = reader.num_ticks();
-    stats.min_episode_ticks = stats.episodes == 0 ? ticks : std::min(stats.min_episode_ticks, ticks);
+    stats.min_episode_ticks =
+        stats.episodes == 0 ? ticks : std::min(stats.min_episode_ticks, ticks);
     stats.max_episode_ticks = std::max(stats.max_episode_ticks, ticks);
     stats.ticks += ticks;
     ++stats.episodes;
@@ -294,8 +298,8 @@ std::string FormatDatasetStatistics(const DatasetStatistics& stats) {
   for (size_t j = 0; j < joints; ++j) {
     out << std::left << std::setw(20) << JointName(j, joints) << std::right;
     for (const JointStatistics* s : {&stats.qpos, &stats.action}) {
-      out << std::setw(11) << s->mean[j] << std::setw(11) << s->std[j] << std::setw(11)
-          << s->min[j] << std::setw(11) << s->max[j];
+      out << std::setw(11) << s->mean[j] << std::setw(11) << s->std[j] << std::setw(11) << s->min[j]
+          << std::setw(11) << s->max[j];
     }
     out << "\n";
   }
@@ -317,6 +321,53 @@ std::string DatasetStatisticsJson(const DatasetStatistics& stats) {
   json["action_min"] = stats.action.min;
   json["action_max"] = stats.action.max;
   return json.dump(2);
+}
+
+std::vector<VerifyIssue> ActLoaderWarnings(const std::string& dir,
+                                           const std::vector<EpisodeSummary>& episodes) {
+  std::vector<VerifyIssue> warnings;
+  const auto warn = [&](const std::string& path, const std::string& problem) {
+    warnings.push_back({path, problem, false});
+  };
+  // Names ACT's constants.py gives its sim and real tasks' cameras.
+  static const std::vector<std::string> kActCameraNames = {
+      "top",        "angle",          "vis",
+      "left_wrist", "right_wrist",    "cam_high",
+      "cam_low",    "cam_left_wrist", "cam_right_wrist"};
+  int64_t shortest = -1, longest = -1;
+  std::vector<std::string> unknown_cameras;
+  for (const EpisodeSummary& e : episodes) {
+    if (e.partial || !e.open_error.empty()) continue;
+    shortest = shortest < 0 ? e.num_ticks : std::min(shortest, e.num_ticks);
+    longest = std::max(longest, e.num_ticks);
+    if (e.layout.storage == ImageStorage::kJpeg) {
+      warn(e.path, e.layout.jpeg_colour == JpegColour::kAloha
+                       ? "JPEG storage: ACT's act/utils.py reads raw images only; act-plus-plus "
+                         "and ALOHA's loaders decode it (compress = True, ALOHA's colours)"
+                       : "JPEG storage in standard colours: ACT's act/utils.py cannot read it, "
+                         "and act-plus-plus (cv2.imdecode) gets red and blue swapped; record "
+                         "with --jpeg-colour aloha");
+    }
+    for (const std::string& camera : e.layout.camera_names) {
+      if (std::find(kActCameraNames.begin(), kActCameraNames.end(), camera) ==
+              kActCameraNames.end() &&
+          std::find(unknown_cameras.begin(), unknown_cameras.end(), camera) ==
+              unknown_cameras.end()) {
+        unknown_cameras.push_back(camera);
+      }
+    }
+  }
+  if (shortest >= 0 && shortest != longest) {
+    warn(dir, "episodes have " + std::to_string(shortest) + " to " + std::to_string(longest) +
+                  " ticks: ACT's act/utils.py stacks every episode (get_norm_stats) and needs "
+                  "one length; msact-policy train takes any");
+  }
+  for (const std::string& camera : unknown_cameras) {
+    warn(dir, "camera '" + camera +
+                  "' is not a name ACT's task configurations use: list it in "
+                  "the task's camera_names (act/constants.py)");
+  }
+  return warnings;
 }
 
 }  // namespace msact

@@ -45,6 +45,15 @@ struct VerifyIssue {
 /// numbering (ACT loads episode_0 .. episode_{N-1}), an empty directory.
 std::vector<VerifyIssue> VerifyDataset(const std::string& dir);
 
+/// Warnings (never fatal) about what ACT's own loaders would not take from these episodes, for
+/// `verify --act`: episodes of different lengths (act/utils.py stacks every episode to compute
+/// its normalisation), JPEG storage (act/utils.py reads raw images only; act-plus-plus decodes
+/// `compress` files with cv2), JPEG in standard colours (cv2 loaders get red and blue swapped),
+/// camera names ACT's task configurations do not use. Partial and unreadable files are skipped:
+/// VerifyDataset reports them.
+std::vector<VerifyIssue> ActLoaderWarnings(const std::string& dir,
+                                           const std::vector<EpisodeSummary>& episodes);
+
 /// Per-joint statistics of a dataset, as ACT's get_norm_stats computes them for training:
 /// mean and standard deviation over all ticks of all episodes (std with Bessel's correction,
 /// clipped below at kMinStd like ACT), plus min and max.

@@ -33,6 +33,7 @@ struct RecorderFlags {
   std::string image;  ///< HxW; empty: the size of the episodes in out_dir, else ALOHA's
   std::string storage = "raw";
   int jpeg_quality = 90;
+  std::string jpeg_colour = "aloha";
   bool sim = false;
   std::string task;
   int flush_ticks = 50;
@@ -51,8 +52,14 @@ void AddRecorderFlags(CLI::App* app, RecorderFlags* flags) {
   app->add_option("--storage", flags->storage, "raw (ACT's layout) or jpeg (ALOHA's compress)")
       ->check(CLI::IsMember({"raw", "jpeg"}))
       ->capture_default_str();
-  app->add_option("--jpeg-quality", flags->jpeg_quality, "for --storage jpeg of raw frames")
+  app->add_option("--jpeg-quality", flags->jpeg_quality,
+                  "for --storage jpeg of raw (or re-encoded) frames")
       ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  app->add_option("--jpeg-colour", flags->jpeg_colour,
+                  "for --storage jpeg: aloha (ALOHA's cv2 convention, read by act-plus-plus like "
+                  "raw; camera JPEG is re-encoded) or standard (camera JPEG stored as sent)")
+      ->check(CLI::IsMember({"aloha", "standard"}))
       ->capture_default_str();
   app->add_flag("--sim", flags->sim, "mark episodes as simulated (ACT's `sim` attribute)");
   app->add_option("--task", flags->task, "task name stored in each episode");
@@ -88,6 +95,7 @@ RecorderConfig MakeRecorderConfig(const RecorderFlags& flags, const CommonOption
   config.alignment.frame_lead_tolerance_us = static_cast<int64_t>(flags.frame_lead_ms * 1000);
   config.storage = flags.storage == "jpeg" ? ImageStorage::kJpeg : ImageStorage::kRaw;
   config.jpeg_quality = flags.jpeg_quality;
+  config.jpeg_colour = flags.jpeg_colour == "aloha" ? JpegColour::kAloha : JpegColour::kStandard;
   config.flush_interval_ticks = flags.flush_ticks;
   config.sim = flags.sim;
   config.default_task = flags.task;
@@ -183,8 +191,10 @@ int main(int argc, char** argv) {
   bench->add_option("--cameras", bench_config.num_cameras)->capture_default_str();
   bench->add_option("--width", bench_config.width)->capture_default_str();
   bench->add_option("--height", bench_config.height)->capture_default_str();
-  bench->add_option("--case", bench_case, "raw, jpeg (raw in, JPEG stored), mjpeg or all")
-      ->check(CLI::IsMember({"raw", "jpeg", "mjpeg", "all"}))
+  bench->add_option("--case", bench_case,
+                    "raw, jpeg (raw in, JPEG stored), mjpeg (JPEG in, re-encoded in ALOHA's "
+                    "colours), mjpeg-as-sent (JPEG in, stored as sent) or all")
+      ->check(CLI::IsMember({"raw", "jpeg", "mjpeg", "mjpeg-as-sent", "all"}))
       ->capture_default_str();
   bench->add_flag("--keep", bench_config.keep_file, "keep the episode files");
 
@@ -281,14 +291,17 @@ int main(int argc, char** argv) {
       const char* name;
       ImageStorage storage;
       bool jpeg_input;
+      JpegColour colour;
     };
-    const Case cases[] = {{"raw", ImageStorage::kRaw, false},
-                          {"jpeg", ImageStorage::kJpeg, false},
-                          {"mjpeg", ImageStorage::kJpeg, true}};
+    const Case cases[] = {{"raw", ImageStorage::kRaw, false, JpegColour::kAloha},
+                          {"jpeg", ImageStorage::kJpeg, false, JpegColour::kAloha},
+                          {"mjpeg", ImageStorage::kJpeg, true, JpegColour::kAloha},
+                          {"mjpeg-as-sent", ImageStorage::kJpeg, true, JpegColour::kStandard}};
     for (const Case& c : cases) {
       if (bench_case != "all" && bench_case != c.name) continue;
       bench_config.storage = c.storage;
       bench_config.jpeg_input = c.jpeg_input;
+      bench_config.jpeg_colour = c.colour;
       std::cout << FormatBenchResult(bench_config,
                                      RunRecorderBench(bench_config, &DefaultClock()))
                 << std::flush;

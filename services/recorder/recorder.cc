@@ -141,6 +141,7 @@ void Recorder::OpenEpisode(int64_t first_utime) {
   layout.num_joints = config_.alignment.num_joints;
   layout.storage = config_.storage;
   layout.jpeg_quality = config_.jpeg_quality;
+  layout.jpeg_colour = config_.jpeg_colour;
   layout.image_width = config_.alignment.image_width_px;
   layout.image_height = config_.alignment.image_height_px;
   try {

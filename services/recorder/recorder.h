@@ -21,6 +21,7 @@ struct RecorderConfig {
   TickAlignmentConfig alignment;  ///< decode_jpeg is set from `storage` (raw: decode on arrival)
   ImageStorage storage = ImageStorage::kRaw;
   int jpeg_quality = 90;             ///< 1..100, when storage is kJpeg and frames arrive raw
+  JpegColour jpeg_colour = JpegColour::kAloha;  ///< when storage is kJpeg
   int flush_interval_ticks = 50;     ///< [ticks] a crash loses at most this many
   bool sim = false;                  ///< ACT's `sim` attribute
   std::string default_task;          ///< task attribute when a request names none

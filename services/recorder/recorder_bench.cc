@@ -62,6 +62,7 @@ RecorderBenchResult RunRecorderBench(const RecorderBenchConfig& config, Clock* c
   RecorderConfig recorder_config;
   recorder_config.out_dir = config.out_dir;
   recorder_config.storage = config.storage;
+  recorder_config.jpeg_colour = config.jpeg_colour;
   recorder_config.source = "bench";
   recorder_config.alignment.image_width_px = config.width;
   recorder_config.alignment.image_height_px = config.height;
@@ -185,7 +186,10 @@ std::string FormatBenchResult(const RecorderBenchConfig& config,
   out.precision(1);
   out << config.num_cameras << " cameras " << config.width << "x" << config.height << " "
       << (config.jpeg_input ? "JPEG" : "raw") << " in -> "
-      << (config.storage == ImageStorage::kJpeg ? "JPEG" : "raw") << " storage, "
+      << (config.storage == ImageStorage::kJpeg
+              ? (config.jpeg_colour == JpegColour::kAloha ? "JPEG (ALOHA colours)" : "JPEG as sent")
+              : "raw")
+      << " storage, "
       << config.ticks << " ticks (" << config.ticks / 50.0 << " s at 50 Hz)\n"
       << "  ticks written " << result.ticks_written << ", dropped " << result.ticks_dropped
       << " (queue " << config.queue_ticks << " ticks)\n"

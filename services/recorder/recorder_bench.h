@@ -17,6 +17,7 @@ struct RecorderBenchConfig {
   int height = 480;  ///< [px]
   ImageStorage storage = ImageStorage::kRaw;
   bool jpeg_input = false;  ///< cameras send JPEG (MJPEG) instead of raw RGB8
+  JpegColour jpeg_colour = JpegColour::kAloha;  ///< kStandard stores camera JPEG as sent
   int64_t ticks = 1500;     ///< episode length [ticks] (30 s at 50 Hz)
   /// A tick arriving while the recorder is more than this many ticks behind is lost, as when
   /// the LCM queue (RecorderService::kInputQueueCapacity frames) overflows.

@@ -140,9 +140,14 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
       std::vector<bool> flags;
       for (size_t c = 0; c < layout.camera_names.size(); ++c) {
         const bool is_dropped = !dropped[c].empty() && dropped[c][t] != 0;
-        tick.frames.push_back({stored[c].data(), stored[c].size(),
-                               layout.storage == ImageStorage::kJpeg,
-                               image_utime[c].empty() ? 0 : image_utime[c][t], is_dropped});
+        EpisodeFrame frame;
+        frame.data = stored[c].data();
+        frame.size = stored[c].size();
+        frame.is_jpeg = layout.storage == ImageStorage::kJpeg;
+        frame.in_layout_colour = true;  // the partial's own bytes, in its own colours
+        frame.capture_utime = image_utime[c].empty() ? 0 : image_utime[c][t];
+        frame.dropped = is_dropped;
+        tick.frames.push_back(frame);
         flags.push_back(is_dropped);
       }
       writer->Append(tick);

@@ -2,6 +2,7 @@
 
 #include "services/common/channels.h"
 #include "services/common/episode_io.h"
+#include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
 #include "services/common/shutdown.h"
 #include "services/recorder/recorder_service.h"
@@ -54,6 +55,10 @@ int64_t EpisodeReplayer::Run() {
     return start_utime + static_cast<int64_t>(offset);
   };
   const bool jpeg_out = layout.storage == ImageStorage::kJpeg && !config.decode_jpeg;
+  // Cameras send JPEG in standard colours: stored ALOHA colours are re-encoded (see JpegColour).
+  const bool reencode = jpeg_out && layout.jpeg_colour == JpegColour::kAloha;
+  constexpr int kReencodeQuality = 90;
+  ImageCodec codec;
   const std::array<std::string, aloha::kNumJoints>& names = aloha::JointNames();
   Image frame;
   int64_t published = 0;
@@ -70,7 +75,12 @@ int64_t EpisodeReplayer::Run() {
       image.camera_name = camera;
       image.frame_index = t;
       if (jpeg_out) {
-        image.data = reader.ReadStoredFrame(camera, t);
+        if (reencode) {
+          reader.ReadFrame(camera, t, &frame);
+          codec.EncodeJpeg(ImageView::Of(frame), kReencodeQuality, &image.data);
+        } else {
+          image.data = reader.ReadStoredFrame(camera, t);
+        }
         image.pixel_format = image_t::PIXEL_FORMAT_JPEG;
         image.row_stride = 0;
       } else {

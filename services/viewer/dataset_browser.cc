@@ -158,7 +158,10 @@ std::vector<uint8_t> DatasetBrowser::FrameJpeg(const std::string& name, const st
     throw BrowseError(404, name + " has no tick " + std::to_string(tick));
   }
   try {
-    if (layout.storage == ImageStorage::kJpeg) return reader.ReadStoredFrame(camera, tick);
+    // ALOHA's colours would show red and blue swapped in the browser: those are re-encoded.
+    if (layout.storage == ImageStorage::kJpeg && layout.jpeg_colour == JpegColour::kStandard) {
+      return reader.ReadStoredFrame(camera, tick);
+    }
     Image rgb;
     reader.ReadFrame(camera, tick, &rgb);
     return codec_->EncodeJpeg(ImageView::Of(rgb), kBrowseJpegQuality);

@@ -30,7 +30,8 @@ class BrowseError : public std::runtime_error {
 
 /// Read-only access to one dataset directory of `episode_<N>.hdf5` files for the page's
 /// dataset browser: the episode list with each file's quality report, one episode's joints and
-/// dropped frames, and any frame as JPEG (stored JPEG passed through, raw frames encoded).
+/// dropped frames, and any frame as JPEG (stored JPEG in standard colours passed through, raw
+/// frames and ALOHA-colour JPEG encoded).
 /// Only files the directory listing names are opened, so a request cannot reach outside it.
 ///
 /// Thread-safe: HDF5 is serial here, so calls take turns on one mutex. One episode stays open

@@ -120,8 +120,7 @@ TEST_F(EpisodeIoTest, RawEpisodeRoundTripsExactly) {
   for (int t = 0; t < kTicks; t += 37) {
     EXPECT_EQ(std::vector<float>(qpos.begin() + t * kJoints, qpos.begin() + (t + 1) * kJoints),
               Joints(t, 0));
-    EXPECT_EQ(std::vector<float>(action.begin() + t * kJoints,
-                                 action.begin() + (t + 1) * kJoints),
+    EXPECT_EQ(std::vector<float>(action.begin() + t * kJoints, action.begin() + (t + 1) * kJoints),
               Joints(t, 3));
     Image frame;
     reader.ReadFrame("front", t, &frame);
@@ -174,6 +173,93 @@ TEST_F(EpisodeIoTest, JpegEpisodeFollowsAlohaCompressConvention) {
   H5Handle images(H5Dopen2(file.get(), "/observations/images/top", H5P_DEFAULT));
   H5Handle image_space(H5Dget_space(images.get()));
   EXPECT_EQ(H5Sget_simple_extent_ndims(image_space.get()), 2);
+}
+
+// ALOHA's colours: cv2.imdecode (TurboJPEG decoding to "BGR") gives back the RGB array, as
+// act-plus-plus expects; an ordinary decoder sees red and blue swapped.
+TEST_F(EpisodeIoTest, JpegFramesFollowAlohasColoursSoCv2DecodesTheRgbArray) {
+  const std::string path = Path("episode_3.hdf5");
+  {
+    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
+    AppendTicks(&dut, 0, 3);
+    dut.Close();
+  }
+  EpisodeReader reader(path);
+  EXPECT_EQ(reader.layout().jpeg_colour, JpegColour::kAloha);
+  const std::vector<uint8_t> stored = reader.ReadStoredFrame("top", 2);
+  ImageCodec codec;
+  Image as_cv2_reads_it;
+  codec.DecodeJpeg(stored.data(), stored.size(), PixelFormat::kBgr8, &as_cv2_reads_it);
+  as_cv2_reads_it.format = PixelFormat::kRgb8;
+  EXPECT_LT(MeanAbsError(as_cv2_reads_it, Frame(2, 0)), 4.0);
+  const Image as_a_viewer_shows_it = codec.DecodeJpeg(stored, PixelFormat::kRgb8);
+  EXPECT_GT(MeanAbsError(as_a_viewer_shows_it, Frame(2, 0)), 20.0);
+  Image read;
+  reader.ReadFrame("top", 2, &read);
+  EXPECT_LT(MeanAbsError(read, Frame(2, 0)), 4.0);
+}
+
+// A camera's JPEG: stored as sent in standard colours, re-encoded in ALOHA's; read back alike.
+TEST_F(EpisodeIoTest, CameraJpegIsStoredAsSentOrReencodedInAlohasColours) {
+  ImageCodec codec;
+  const Image rgb = Frame(5, 0);
+  const std::vector<uint8_t> camera_jpeg = codec.EncodeJpeg(ImageView::Of(rgb), 95);
+  for (const JpegColour colour : {JpegColour::kStandard, JpegColour::kAloha}) {
+    const std::string path =
+        Path(colour == JpegColour::kAloha ? "episode_10.hdf5" : "episode_11.hdf5");
+    EpisodeLayout layout = Layout(ImageStorage::kJpeg);
+    layout.camera_names = {"top"};
+    layout.jpeg_colour = colour;
+    {
+      EpisodeWriter dut(path, layout, EpisodeMetadata{});
+      const std::vector<float> joints = Joints(0, 0);
+      EpisodeTick tick;
+      tick.utime = 1;
+      tick.qpos = tick.qvel = tick.effort = tick.action = joints.data();
+      EpisodeFrame frame;
+      frame.data = camera_jpeg.data();
+      frame.size = camera_jpeg.size();
+      frame.is_jpeg = true;
+      tick.frames = {frame};
+      dut.Append(tick);
+      dut.Close();
+    }
+    EpisodeReader reader(path);
+    EXPECT_EQ(reader.layout().jpeg_colour, colour);
+    const std::vector<uint8_t> stored = reader.ReadStoredFrame("top", 0);
+    if (colour == JpegColour::kStandard) {
+      EXPECT_EQ(stored, camera_jpeg);
+    } else {
+      EXPECT_NE(stored, camera_jpeg);
+    }
+    Image read;
+    reader.ReadFrame("top", 0, &read);
+    EXPECT_LT(MeanAbsError(read, rgb), 5.0);
+  }
+}
+
+// Which colours a compressed file without msact_jpeg_colour is in: ALOHA's own files (no msact
+// attributes at all) are ALOHA's; msact's format 1 wrote standard colours.
+TEST_F(EpisodeIoTest, CompressedFilesWithoutAColourAttributeAreReadByWhoWroteThem) {
+  const std::string path = Path("episode_4.hdf5");
+  {
+    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
+    AppendTicks(&dut, 0, 2);
+    dut.Close();
+  }
+  SilenceHdf5Errors();
+  const auto remove_attribute = [&](const char* name) {
+    H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
+    ASSERT_GE(H5Adelete(file.get(), name), 0) << name;
+  };
+  remove_attribute("msact_jpeg_colour");
+  EXPECT_EQ(EpisodeReader(path).layout().jpeg_colour, JpegColour::kStandard);
+  remove_attribute("msact_format_version");
+  EpisodeReader aloha_file(path);
+  EXPECT_EQ(aloha_file.layout().jpeg_colour, JpegColour::kAloha);
+  Image read;
+  aloha_file.ReadFrame("top", 1, &read);
+  EXPECT_LT(MeanAbsError(read, Frame(1, 0)), 4.0);
 }
 
 // The layout ACT's and LeRobot's loaders read: names, shapes, dtypes and the `sim` attribute.

@@ -3,14 +3,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 
 #include "services/recorder/episode_files.h"
 #include "services/recorder/recorder.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact {
 namespace {
@@ -124,6 +125,44 @@ TEST_F(DatasetToolsTest, VerifyPassesAGoodDatasetAndNamesWhatIsWrong) {
   EXPECT_TRUE(HasFatalIssueAbout(dir_.string(), "no episode"));
 }
 
+// `verify --act`: what ACT's own loaders would not take, as warnings.
+TEST_F(DatasetToolsTest, ActWarningsNameLengthsJpegColoursAndCameraNames) {
+  std::vector<VerifyIssue> warnings =
+      ActLoaderWarnings(dir_.string(), SummarizeDataset(dir_.string()));
+  const auto mentions = [&](const std::string& text) {
+    return std::any_of(warnings.begin(), warnings.end(), [&](const VerifyIssue& w) {
+      return !w.fatal && w.problem.find(text) != std::string::npos;
+    });
+  };
+  EXPECT_TRUE(mentions("episodes have 10 to 12 ticks"));
+  EXPECT_TRUE(mentions("camera 'front' is not a name"));
+  EXPECT_FALSE(mentions("camera 'top'"));
+  EXPECT_FALSE(mentions("JPEG"));
+
+  // A JPEG episode in standard colours.
+  RecorderConfig config = Config();
+  config.storage = ImageStorage::kJpeg;
+  config.jpeg_colour = JpegColour::kStandard;
+  {
+    Recorder recorder(config);
+    ImageCodec codec;
+    std::string error;
+    EpisodeRequest request;
+    request.num_ticks = 10;
+    ASSERT_TRUE(recorder.Start(request, &error)) << error;
+    for (int64_t k = 200; k < 212; ++k) {
+      const int64_t utime = 1'000'000 + k * kPeriodUs;
+      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, true, utime), utime);
+      recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
+      recorder.OnState(State(k, utime), utime);
+      recorder.OnCommand(Command(k, utime), utime);
+    }
+  }
+  warnings = ActLoaderWarnings(dir_.string(), SummarizeDataset(dir_.string()));
+  EXPECT_TRUE(mentions("red and blue swapped"));
+  for (const VerifyIssue& w : warnings) EXPECT_FALSE(w.fatal);
+}
+
 TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
   // A finite but absurd position (3e38 was seen) passes message validation and is recorded;
   // verify must not call the dataset OK.
@@ -139,7 +178,8 @@ TEST_F(DatasetToolsTest, VerifyRefusesAbsurdJointValues) {
 TEST_F(DatasetToolsTest, VerifyRefusesACameraWhoseFramesAreAllDropped) {
   EXPECT_FALSE(HasFatalIssueAbout("episode_", "marked dropped"));
   RecordFourthEpisode([](int64_t, arm_state_t*) { return false; });
-  EXPECT_TRUE(HasFatalIssueAbout("episode_3.hdf5", "every frame of camera front is marked dropped"));
+  EXPECT_TRUE(
+      HasFatalIssueAbout("episode_3.hdf5", "every frame of camera front is marked dropped"));
   EXPECT_FALSE(HasFatalIssueAbout("episode_3.hdf5", "camera top"));
 }
 

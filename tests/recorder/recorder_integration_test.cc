@@ -185,7 +185,8 @@ TEST_F(RecorderIntegrationTest, RecordsEpisodesFromLiveTrafficAndResumesAfterThe
 
   // A second session resumes at episode 2, this time storing JPEG (ALOHA's compress).
   recorder = Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "0.5s",
-                                            "--countdown", "0", "--storage", "jpeg"}),
+                                            "--countdown", "0", "--storage", "jpeg",
+                                            "--jpeg-colour", "standard"}),
                    {log});
   ASSERT_EQ(Wait(recorder, 30), 0) << ReadFile(log);
   ExpectMatchesPublished(EpisodePath(out, 2), 25);

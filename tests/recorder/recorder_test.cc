@@ -7,8 +7,8 @@
 #include <fstream>
 
 #include "services/recorder/episode_files.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/act_layout.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact {
 namespace {
@@ -51,8 +51,8 @@ class RecorderTest : public ::testing::Test {
       dut->OnFrame(0, test_traffic::Frame(&codec_, k, 0, "top", kWidth, kHeight, false, Utime(k)),
                    Utime(k));
       if (front) {
-        dut->OnFrame(1, test_traffic::Frame(&codec_, k, 1, "front", kWidth, kHeight, true,
-                                            Utime(k)),
+        dut->OnFrame(1,
+                     test_traffic::Frame(&codec_, k, 1, "front", kWidth, kHeight, true, Utime(k)),
                      Utime(k));
       }
       dut->OnState(test_traffic::State(k, Utime(k)), Utime(k) + 100);
@@ -228,16 +228,45 @@ TEST_F(RecorderTest, AFullDiskIsAClearErrorAndEarlierEpisodesStayIntact) {
 TEST_F(RecorderTest, JpegStorageKeepsReceivedJpegBytesAndEncodesRawFrames) {
   RecorderConfig config = Config(ImageStorage::kJpeg);
   config.jpeg_quality = kJpegQuality;
+  config.jpeg_colour = JpegColour::kStandard;
   Recorder dut(config);
   std::string error;
   ASSERT_TRUE(dut.Start(Ticks(5), &error));
   Run(&dut, 0, 7);
   EpisodeReader reader(EpisodePath(dir_.string(), 0));
   ASSERT_EQ(reader.layout().storage, ImageStorage::kJpeg);
+  ASSERT_EQ(reader.layout().jpeg_colour, JpegColour::kStandard);
   const int64_t first = TickOf(reader.ReadJointArray("qpos")[0]);
   for (int64_t t = 0; t < 5; ++t) {
-    EXPECT_EQ(reader.ReadStoredFrame("front", t), JpegPixels(&codec_, first + t, 1, kWidth, kHeight));
+    EXPECT_EQ(reader.ReadStoredFrame("front", t),
+              JpegPixels(&codec_, first + t, 1, kWidth, kHeight));
     EXPECT_EQ(reader.ReadStoredFrame("top", t), JpegPixels(&codec_, first + t, 0, kWidth, kHeight));
+  }
+}
+
+// The default, ALOHA's colours: a camera's JPEG is re-encoded, and reads back as it was sent.
+TEST_F(RecorderTest, JpegStorageInAlohasColoursReencodesCameraJpeg) {
+  RecorderConfig config = Config(ImageStorage::kJpeg);
+  config.jpeg_quality = 95;
+  Recorder dut(config);
+  std::string error;
+  ASSERT_TRUE(dut.Start(Ticks(5), &error));
+  Run(&dut, 0, 7);
+  EpisodeReader reader(EpisodePath(dir_.string(), 0));
+  ASSERT_EQ(reader.layout().jpeg_colour, JpegColour::kAloha);
+  const int64_t first = TickOf(reader.ReadJointArray("qpos")[0]);
+  for (int64_t t = 0; t < 5; ++t) {
+    const std::vector<uint8_t> sent = JpegPixels(&codec_, first + t, 1, kWidth, kHeight);
+    EXPECT_NE(reader.ReadStoredFrame("front", t), sent);
+    const Image expected = codec_.DecodeJpeg(sent);
+    Image stored;
+    reader.ReadFrame("front", t, &stored);
+    ASSERT_EQ(stored.data.size(), expected.data.size());
+    double error = 0;
+    for (size_t i = 0; i < stored.data.size(); ++i) {
+      error += std::abs(stored.data[i] - expected.data[i]);
+    }
+    EXPECT_LT(error / static_cast<double>(stored.data.size()), 4.0) << "tick " << t;
   }
 }
 

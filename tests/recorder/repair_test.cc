@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -88,8 +89,15 @@ TEST_F(RepairTest, PartialEpisodeBecomesAValidTruncatedEpisode) {
     }
     Image frame;
     reader.ReadFrame("top", 19, &frame);
+    const std::vector<uint8_t> expected = Pixels(19, 0, kWidth, kHeight);
     if (storage == ImageStorage::kRaw) {
-      EXPECT_EQ(frame.data, Pixels(19, 0, kWidth, kHeight));
+      EXPECT_EQ(frame.data, expected);
+    } else {
+      // The partial's JPEG is copied as stored: read back in the same colours, not swapped.
+      ASSERT_EQ(frame.data.size(), expected.size());
+      double error = 0;
+      for (size_t i = 0; i < expected.size(); ++i) error += std::abs(frame.data[i] - expected[i]);
+      EXPECT_LT(error / static_cast<double>(expected.size()), 8.0);
     }
     const auto attributes = ReadNumericRootAttributes(result.output_path);
     EXPECT_EQ(attributes.at("msact_repaired"), 1);

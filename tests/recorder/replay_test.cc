@@ -8,8 +8,8 @@
 #include "services/recorder/episode_files.h"
 #include "services/recorder/recorder.h"
 #include "services/recorder/recorder_service.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact {
 namespace {
@@ -49,6 +49,8 @@ class ReplayTest : public ::testing::Test {
     config.alignment.image_width_px = kWidth;
     config.alignment.image_height_px = kHeight;
     config.storage = ImageStorage::kJpeg;
+    // Stored as sent, so replay can send the very bytes (ALOHA's colours: the last test).
+    config.jpeg_colour = JpegColour::kStandard;
     return config;
   }
 
@@ -63,15 +65,12 @@ TEST_F(ReplayTest, PublishesEveryTickAtTheRequestedPace) {
   std::vector<arm_state_t> states;
   std::vector<arm_command_t> commands;
   std::vector<image_t> top;
-  node.Subscribe<arm_state_t>(kStateChannel, [&](const arm_state_t& m, const ReceiveInfo&) {
-    states.push_back(m);
-  });
-  node.Subscribe<arm_command_t>(kCommandChannel, [&](const arm_command_t& m, const ReceiveInfo&) {
-    commands.push_back(m);
-  });
-  node.Subscribe<image_t>("CAMERA_TOP", [&](const image_t& m, const ReceiveInfo&) {
-    top.push_back(m);
-  });
+  node.Subscribe<arm_state_t>(
+      kStateChannel, [&](const arm_state_t& m, const ReceiveInfo&) { states.push_back(m); });
+  node.Subscribe<arm_command_t>(
+      kCommandChannel, [&](const arm_command_t& m, const ReceiveInfo&) { commands.push_back(m); });
+  node.Subscribe<image_t>("CAMERA_TOP",
+                          [&](const image_t& m, const ReceiveInfo&) { top.push_back(m); });
   ReplayConfig config;
   config.episode_path = original_;
   config.speed = 2;
@@ -119,6 +118,51 @@ TEST_F(ReplayTest, RecordingAReplayReproducesTheEpisode) {
     EXPECT_EQ(again.ReadStoredFrame("front", t), reader.ReadStoredFrame("front", t));
   }
   EXPECT_EQ(result->report.dropped_ticks, 0);
+}
+
+// An episode in ALOHA's JPEG colours goes out as cameras send JPEG: standard colours.
+TEST_F(ReplayTest, AlohaColourFramesAreSentInStandardColours) {
+  RecorderConfig config = Config("aloha");
+  config.jpeg_colour = JpegColour::kAloha;
+  {
+    Recorder recorder(config);
+    ImageCodec codec;
+    std::string error;
+    EpisodeRequest request;
+    request.num_ticks = 3;
+    ASSERT_TRUE(recorder.Start(request, &error));
+    for (int64_t k = 0; k <= 3; ++k) {
+      const int64_t utime = 1'000'000 + k * kPeriodUs;
+      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, true, utime), utime);
+      recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
+      recorder.OnState(State(k, utime), utime);
+      recorder.OnCommand(Command(k, utime), utime);
+    }
+  }
+  FakeClock clock;
+  LcmNode node("memq://", "replay-test", &clock);
+  std::vector<image_t> top;
+  node.Subscribe<image_t>("CAMERA_TOP",
+                          [&](const image_t& m, const ReceiveInfo&) { top.push_back(m); });
+  ReplayConfig replay;
+  replay.episode_path = EpisodePath((dir_ / "aloha").string(), 0);
+  replay.speed = 0;
+  EpisodeReplayer dut(replay, &node, &clock);
+  EXPECT_EQ(dut.Run(), 3);
+  node.Drain();
+  ASSERT_EQ(top.size(), 3u);
+  EpisodeReader reader(replay.episode_path);
+  ASSERT_EQ(reader.layout().jpeg_colour, JpegColour::kAloha);
+  ImageCodec codec;
+  for (int t = 0; t < 3; ++t) {
+    EXPECT_EQ(+top[t].pixel_format, +image_t::PIXEL_FORMAT_JPEG);
+    const Image sent = codec.DecodeJpeg(top[t].data);
+    Image stored;
+    reader.ReadFrame("top", t, &stored);
+    double error = 0;
+    for (size_t i = 0; i < sent.data.size(); ++i) error += std::abs(sent.data[i] - stored.data[i]);
+    EXPECT_LT(error / static_cast<double>(sent.data.size()), 4.0) << "tick " << t;
+  }
 }
 
 }  // namespace

@@ -233,6 +233,39 @@ TEST_F(ViewerServiceTest, TheDatasetBrowserListsEpisodesAndServesTheirFrames) {
   GetJson("/api/dataset/frame?name=episode_0.hdf5&camera=top&tick=1x", 400);
 }
 
+// An episode stored in ALOHA's JPEG colours is shown in true colours (re-encoded for the page).
+TEST_F(ViewerServiceTest, AlohaColourJpegEpisodesAreShownInTrueColours) {
+  Start(false);
+  EpisodeLayout layout;
+  layout.camera_names = {"top"};
+  layout.image_height = 8;
+  layout.image_width = 16;
+  layout.storage = ImageStorage::kJpeg;
+  layout.jpeg_colour = JpegColour::kAloha;
+  {
+    EpisodeWriter writer((dir_.path() / "episode_5.hdf5").string(), layout, EpisodeMetadata{});
+    std::vector<float> joints(14, 0.f);
+    std::vector<uint8_t> pixels;
+    for (int i = 0; i < 16 * 8; ++i) pixels.insert(pixels.end(), {200, 60, 10});
+    EpisodeTick tick;
+    tick.utime = 1;
+    tick.qpos = tick.qvel = tick.effort = tick.action = joints.data();
+    EpisodeFrame frame;
+    frame.data = pixels.data();
+    frame.size = pixels.size();
+    tick.frames = {frame};
+    writer.Append(tick);
+    writer.Close();
+  }
+  const testing::HttpResult r = testing::HttpRequest(
+      service_->port(), "GET", "/api/dataset/frame?name=episode_5.hdf5&camera=top&tick=0");
+  ASSERT_EQ(r.status, 200);
+  ImageCodec codec;
+  const Image shown = codec.DecodeJpeg(std::vector<uint8_t>(r.body.begin(), r.body.end()));
+  EXPECT_NEAR(shown.data[0], 200, 6);
+  EXPECT_NEAR(shown.data[2], 10, 6);
+}
+
 TEST_F(ViewerServiceTest, ADamagedEpisodeIsListedWithItsErrorAndRefusedWhenOpened) {
   Start(false);
   {

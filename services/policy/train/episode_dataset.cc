@@ -233,7 +233,7 @@ torch::Tensor EpisodeDataset::ReadModelFrame(const Episode& episode, const std::
       jpeg = episode.reader->ReadStoredFrame(camera, tick);
     }
     thread_local ImageCodec codec;
-    codec.DecodeJpeg(jpeg.data(), jpeg.size(), PixelFormat::kRgb8, &image);
+    DecodeStoredFrame(episode.reader->layout(), jpeg, &codec, &image);
   } else {
     std::lock_guard<std::mutex> lock(hdf5_mutex_);
     episode.reader->ReadFrame(camera, tick, &image);
