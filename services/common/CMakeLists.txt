@@ -21,6 +21,7 @@ file(COPY_FILE "${schema_header}.tmp" "${schema_header}" ONLY_IF_DIFFERENT)
 add_library(msact_common
   clock.cc
   episode_io.cc
+  heartbeat_state.cc
   image.cc
   image_codec.cc
   lcm_node.cc

@@ -9,23 +9,6 @@ std::string SupervisorHeartbeatName(const std::string& stack) { return "msact-st
 std::string RestartsMetric(const std::string& service) { return service + ".restarts"; }
 std::string FinishedMetric(const std::string& service) { return service + ".finished"; }
 
-const char* HeartbeatStateName(int8_t state) {
-  switch (state) {
-    case service_heartbeat_t::STATE_STARTING:
-      return "STARTING";
-    case service_heartbeat_t::STATE_RUNNING:
-      return "RUNNING";
-    case service_heartbeat_t::STATE_DEGRADED:
-      return "DEGRADED";
-    case service_heartbeat_t::STATE_STOPPING:
-      return "STOPPING";
-    case service_heartbeat_t::STATE_ERROR:
-      return "ERROR";
-    default:
-      return "UNKNOWN";
-  }
-}
-
 void HeartbeatTable::Observe(const service_heartbeat_t& heartbeat, int64_t now_ns) {
   entries_[{heartbeat.service, heartbeat.host}] = Entry{heartbeat, now_ns};
 }

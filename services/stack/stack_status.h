@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "msact/service_heartbeat_t.hpp"
+#include "services/common/heartbeat_state.h"
 #include "services/stack/stack_file.h"
 
 namespace msact::stack {
@@ -66,8 +67,5 @@ std::vector<StatusRow> BuildStatusRows(const std::vector<ServiceSpec>& services,
                                        double stale_after_s);
 /// An aligned text table with a header line.
 std::string FormatStatusTable(const std::vector<StatusRow>& rows);
-
-/// "STARTING", "RUNNING", ... for a heartbeat state.
-const char* HeartbeatStateName(int8_t state);
 
 }  // namespace msact::stack

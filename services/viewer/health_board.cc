@@ -1,28 +1,9 @@
 #include "services/viewer/health_board.h"
 
 #include "services/common/channels.h"
+#include "services/common/heartbeat_state.h"
 
 namespace msact::viewer {
-namespace {
-
-std::string StateName(int8_t state) {
-  switch (state) {
-    case service_heartbeat_t::STATE_STARTING:
-      return "STARTING";
-    case service_heartbeat_t::STATE_RUNNING:
-      return "RUNNING";
-    case service_heartbeat_t::STATE_DEGRADED:
-      return "DEGRADED";
-    case service_heartbeat_t::STATE_STOPPING:
-      return "STOPPING";
-    case service_heartbeat_t::STATE_ERROR:
-      return "ERROR";
-    default:
-      return "UNKNOWN";
-  }
-}
-
-}  // namespace
 
 std::optional<int64_t> RejectedCommands(const service_heartbeat_t& heartbeat) {
   bool arm_side = false;
@@ -81,7 +62,7 @@ std::vector<ServiceHealth> HealthBoard::Services(int64_t now_utime) const {
     s.service = h.service;
     s.host = h.host;
     s.pid = h.pid;
-    s.state = StateName(h.state);
+    s.state = HeartbeatStateName(h.state);
     s.detail = h.state_detail;
     s.uptime_s = static_cast<double>(h.uptime_us) / 1e6;
     s.silent_for_s = static_cast<double>(now_utime - row.recv_utime) / 1e6;

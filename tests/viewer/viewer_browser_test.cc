@@ -291,6 +291,11 @@ TEST_F(ViewerBrowserTest, TheLivePageDrawsWhatTheStackPublishesAndRecordsFromThe
     return fs::exists(episode) &&
            browser.Evaluate("window.msactViewer.state.live.recorder.state") == "IDLE";
   }));
+  // The recording panel shows the kept episode's quality report.
+  EXPECT_TRUE(WaitFor(10, [&] {
+    const json text = browser.Evaluate("document.getElementById('rec-quality').textContent");
+    return text.is_string() && text.get<std::string>().find("episode_0.hdf5") != std::string::npos;
+  })) << browser.Evaluate("document.getElementById('rec-quality').textContent");
   EXPECT_EQ(testing::WaitProcess(
                 testing::SpawnProcess({MSACT_DATASET_BINARY, "verify", recordings.string()})),
             0);

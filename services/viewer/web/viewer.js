@@ -186,6 +186,18 @@ function updateRecording(live) {
     `${r.state} · episode ${r.episode_index} · ${r.ticks} ticks (${r.elapsed_s.toFixed(1)} s) · ` +
     `${r.dropped_ticks} dropped` + (r.path ? ` · ${r.path}` : '') + (r.error ? ` · ${r.error}` : '');
   $('rec-countdown').textContent = r.countdown_s > 0 ? Math.ceil(r.countdown_s).toString() : '';
+  // Once an episode is kept, its quality report from the dataset (when the viewer has one).
+  if (r.state === 'IDLE' && r.path && r.path !== state.quality_path && live.dataset_dir) {
+    state.quality_path = r.path;
+    fetch('/api/dataset').then((response) => response.json()).then((answer) => {
+      const name = r.path.split('/').pop();
+      const e = (answer.episodes || []).find((x) => x.name === name);
+      const q = e && e.quality;
+      $('rec-quality').textContent = !q ? '' : `last kept: ${name} · ${q.num_ticks} ticks · ` +
+        `${(q.mean_rate_hz || 0).toFixed(1)} Hz${q.rate_ok === 0 ? ' (too slow: record again)' : ''} · ` +
+        `${q.dropped_ticks} ticks with a dropped frame · worst gap ${(q.worst_gap_1_ms || 0).toFixed(0)} ms`;
+    });
+  }
 }
 
 function updateHeader(live) {
