@@ -6,8 +6,12 @@ namespace msact::viewer {
 
 CameraFeeds::CameraFeeds(const Config& config) : config_(config) {}
 
-void CameraFeeds::OnFrame(const image_t& frame, int64_t recv_utime) {
-  Feed& feed = feeds_[frame.camera_name];
+void CameraFeeds::OnFrame(const std::string& camera, const image_t& frame, int64_t recv_utime) {
+  if (std::find(config_.cameras.begin(), config_.cameras.end(), camera) == config_.cameras.end()) {
+    ++ignored_;
+    return;
+  }
+  Feed& feed = feeds_[camera];
   if (!feed.frames.empty()) {
     const int64_t previous_seq = feed.frames.back()->seq;
     if (frame.seq > previous_seq + 1) feed.dropped += frame.seq - previous_seq - 1;
@@ -46,7 +50,13 @@ void CameraFeeds::OnAttention(const attention_points_t& attention) {
       }
       overlay.future_px.push_back(std::move(step));
     }
-    Feed& feed = feeds_[attention.camera_names[c]];
+    const std::string& camera = attention.camera_names[c];
+    if (std::find(config_.cameras.begin(), config_.cameras.end(), camera) ==
+        config_.cameras.end()) {
+      ++ignored_;
+      continue;
+    }
+    Feed& feed = feeds_[camera];
     feed.overlay = std::move(overlay);
     AttachOverlay(&feed);
   }

@@ -39,8 +39,8 @@ struct CameraSummary {
   std::optional<FrameOverlay> overlay;
 };
 
-/// The last few frames of every camera stream, and each attention camera's points paired with
-/// the frame they were computed on (attention_points_t.frame_utime == image_t.utime): points
+/// The last few frames of each configured camera stream, and each attention camera's points paired
+/// with the frame they were computed on (attention_points_t.frame_utime == image_t.utime): points
 /// are never drawn over any other frame. Frames are kept as they arrived (JPEG passed through;
 /// raw frames are encoded only when a page asks for one).
 ///
@@ -48,13 +48,19 @@ struct CameraSummary {
 class CameraFeeds {
  public:
   struct Config {
+    /// The cameras shown; frames and points of any other are ignored (and counted), so a peer
+    /// naming new cameras cannot grow the viewer's memory.
+    std::vector<std::string> cameras = {"top"};
     int frames_per_camera = 16;        ///< ring size; covers the policy's latency at 50 Hz
     int64_t stale_after_us = 500'000;  ///< [us] a camera silent this long is stale
   };
   explicit CameraFeeds(const Config& config);
 
-  void OnFrame(const image_t& frame, int64_t recv_utime);
+  /// A frame that arrived on `camera`'s channel (whatever name the message gives itself).
+  void OnFrame(const std::string& camera, const image_t& frame, int64_t recv_utime);
   void OnAttention(const attention_points_t& attention);
+  /// Frames and attention cameras not among Config::cameras, since start.
+  int64_t ignored() const { return ignored_; }
 
   /// Cameras by name, as of `now_utime` [us since epoch].
   std::vector<CameraSummary> Summaries(int64_t now_utime) const;
@@ -74,6 +80,7 @@ class CameraFeeds {
 
   Config config_;
   std::map<std::string, Feed> feeds_;
+  int64_t ignored_ = 0;
 };
 
 }  // namespace msact::viewer

@@ -43,6 +43,11 @@ std::string Param(const HttpRequest& request, const std::string& name) {
   return it->second;
 }
 
+LiveView::Config WithCameras(LiveView::Config live, const std::vector<std::string>& cameras) {
+  live.cameras.cameras = cameras;
+  return live;
+}
+
 HttpResponse Jpeg(std::vector<uint8_t> bytes) {
   return {200, "image/jpeg", std::string(bytes.begin(), bytes.end())};
 }
@@ -68,7 +73,7 @@ std::vector<uint8_t> FrameAsJpeg(const image_t& frame) {
 }  // namespace
 
 ViewerService::ViewerService(const ViewerConfig& config, LcmNode* node)
-    : config_(config), node_(node), live_(config.live) {
+    : config_(config), node_(node), live_(WithCameras(config.live, config.cameras)) {
   if (!config_.dataset_dir.empty())
     dataset_ = std::make_unique<DatasetBrowser>(config_.dataset_dir);
   Subscribe();
@@ -108,9 +113,9 @@ void ViewerService::Subscribe() {
   for (const std::string& camera : config_.cameras) {
     node_->Subscribe<image_t>(
         CameraChannel(camera),
-        [this](const image_t& m, const ReceiveInfo& info) {
+        [this, camera](const image_t& m, const ReceiveInfo& info) {
           std::lock_guard<std::mutex> lock(mutex_);
-          live_.cameras().OnFrame(m, info.recv_utime);
+          live_.cameras().OnFrame(camera, m, info.recv_utime);
         },
         kFrameQueueCapacity);
   }
@@ -167,6 +172,8 @@ void ViewerService::Poll(int timeout_ms) {
     node_->Publish(kRecorderControlChannel, &control);
   }
   node_->SetMetric("http_requests", static_cast<double>(http_requests_.load()));
+  std::lock_guard<std::mutex> lock(mutex_);
+  node_->SetMetric("ignored_cameras", static_cast<double>(live_.cameras().ignored()));
 }
 
 HttpResponse ViewerService::HandleLive(const HttpRequest&) {

@@ -11,7 +11,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 arm_state_t ValidState() {
-  arm_state_t m;
+  arm_state_t m{};
   m.utime = 1;
   m.seq = 0;
   m.num_joints = 2;
@@ -24,7 +24,7 @@ arm_state_t ValidState() {
 }
 
 image_t ValidRgb() {
-  image_t m;
+  image_t m{};
   m.utime = 1;
   m.seq = 0;
   m.camera_name = "top";
@@ -179,7 +179,7 @@ TEST(MessageValidationTest, SizesBeyondLimitsAreRejected) {
 }
 
 TEST(MessageValidationTest, AttentionPointShapesAreChecked) {
-  attention_points_t m;
+  attention_points_t m{};
   m.utime = 1;
   m.num_cameras = 1;
   m.num_points = 1;
@@ -202,7 +202,7 @@ TEST(MessageValidationTest, AttentionPointShapesAreChecked) {
 }
 
 TEST(MessageValidationTest, ModalityAttentionNeedsCountsAndFiniteIntensities) {
-  modality_attention_t m;
+  modality_attention_t m{};
   m.utime = 1;
   m.num_modalities = 2;
   m.modality_names = {"latent", "camera"};

@@ -35,9 +35,15 @@ attention_points_t Attention(const std::string& camera, int64_t frame_utime, flo
   return a;
 }
 
+CameraFeeds::Config TopAndFront() {
+  CameraFeeds::Config config;
+  config.cameras = {"top", "front"};
+  return config;
+}
+
 TEST(CameraFeedsTest, PointsGoOnTheFrameTheyWereComputedOnNotTheNewest) {
-  CameraFeeds feeds({});
-  for (int i = 0; i < 5; ++i) feeds.OnFrame(Frame("top", i, 1000 + 20 * i), 10'000 + i);
+  CameraFeeds feeds(TopAndFront());
+  for (int i = 0; i < 5; ++i) feeds.OnFrame("top", Frame("top", i, 1000 + 20 * i), 10'000 + i);
   feeds.OnAttention(Attention("top", 1040, 2.0f));  // computed on frame seq 2
   const auto summaries = feeds.Summaries(10'010);
   ASSERT_EQ(summaries.size(), 1u);
@@ -54,38 +60,38 @@ TEST(CameraFeedsTest, PointsGoOnTheFrameTheyWereComputedOnNotTheNewest) {
 }
 
 TEST(CameraFeedsTest, PointsWhoseFrameIsNotHeldAreShownOverNoFrame) {
-  CameraFeeds feeds({});
-  feeds.OnFrame(Frame("top", 0, 1000), 10'000);
+  CameraFeeds feeds(TopAndFront());
+  feeds.OnFrame("top", Frame("top", 0, 1000), 10'000);
   feeds.OnAttention(Attention("top", 999, 1.0f));
   EXPECT_EQ(feeds.Summaries(10'000)[0].overlay->frame_seq, -1);
   // The frame arriving after its points (packets crossing) still gets them.
   feeds.OnAttention(Attention("top", 1020, 1.0f));
   EXPECT_EQ(feeds.Summaries(10'000)[0].overlay->frame_seq, -1);
-  feeds.OnFrame(Frame("top", 1, 1020), 10'020);
+  feeds.OnFrame("top", Frame("top", 1, 1020), 10'020);
   EXPECT_EQ(feeds.Summaries(10'020)[0].overlay->frame_seq, 1);
 }
 
 TEST(CameraFeedsTest, AnOverlayLosesItsFrameWhenTheRingDropsIt) {
-  CameraFeeds::Config config;
+  CameraFeeds::Config config = TopAndFront();
   config.frames_per_camera = 3;
   CameraFeeds feeds(config);
-  feeds.OnFrame(Frame("top", 0, 1000), 1);
+  feeds.OnFrame("top", Frame("top", 0, 1000), 1);
   feeds.OnAttention(Attention("top", 1000, 1.0f));
   EXPECT_EQ(feeds.Summaries(1)[0].overlay->frame_seq, 0);
-  for (int i = 1; i < 4; ++i) feeds.OnFrame(Frame("top", i, 1000 + i), 1 + i);
+  for (int i = 1; i < 4; ++i) feeds.OnFrame("top", Frame("top", i, 1000 + i), 1 + i);
   EXPECT_EQ(feeds.Summaries(5)[0].overlay->frame_seq, -1);
   EXPECT_EQ(feeds.Frame("top", 0), nullptr);
   EXPECT_EQ(feeds.Frame("top", -1)->seq, 3);
 }
 
 TEST(CameraFeedsTest, StaleAfterTheLimitAndRatesAndDropsCounted) {
-  CameraFeeds::Config config;
+  CameraFeeds::Config config = TopAndFront();
   config.stale_after_us = 500'000;
   CameraFeeds feeds(config);
   // 50 Hz for one second, with seq 10 and 11 lost.
   for (int i = 0; i < 52; ++i) {
     if (i == 10 || i == 11) continue;
-    feeds.OnFrame(Frame("front", i, 20'000 * i), 1'000'000 + 20'000 * i);
+    feeds.OnFrame("front", Frame("front", i, 20'000 * i), 1'000'000 + 20'000 * i);
   }
   const int64_t last_recv = 1'000'000 + 20'000 * 51;
   CameraSummary s = feeds.Summaries(last_recv)[0];
@@ -101,13 +107,28 @@ TEST(CameraFeedsTest, StaleAfterTheLimitAndRatesAndDropsCounted) {
 }
 
 TEST(CameraFeedsTest, ACameraKnownOnlyFromPointsIsStale) {
-  CameraFeeds feeds({});
+  CameraFeeds feeds(TopAndFront());
   feeds.OnAttention(Attention("front", 5, 1.0f));
   const auto s = feeds.Summaries(10);
   ASSERT_EQ(s.size(), 1u);
   EXPECT_TRUE(s[0].stale);
   EXPECT_EQ(s[0].frames, 0);
   EXPECT_EQ(feeds.Frame("front", -1), nullptr);
+}
+
+// A peer naming cameras nobody asked for cannot grow the viewer's memory.
+TEST(CameraFeedsTest, CamerasNotConfiguredAreIgnoredAndCounted) {
+  CameraFeeds feeds(TopAndFront());
+  for (int i = 0; i < 100; ++i) {
+    feeds.OnFrame("camera_" + std::to_string(i), Frame("x", i, i), i);
+    feeds.OnAttention(Attention("camera_" + std::to_string(i), i, 1.0f));
+  }
+  EXPECT_TRUE(feeds.Summaries(100).empty());
+  EXPECT_EQ(feeds.ignored(), 200);
+  // The channel decides which camera a frame is, not the name inside it.
+  feeds.OnFrame("top", Frame("front", 0, 5), 5);
+  ASSERT_EQ(feeds.Summaries(5).size(), 1u);
+  EXPECT_EQ(feeds.Summaries(5)[0].name, "top");
 }
 
 }  // namespace

@@ -25,8 +25,8 @@ TEST(LiveViewTest, TheSnapshotCarriesTheOverlayOfItsFrameAndTheBanners) {
   LiveView::Config config;
   config.allow_control = true;
   LiveView live(config);
-  live.cameras().OnFrame(Frame(0, 100), 1'000'000);
-  live.cameras().OnFrame(Frame(1, 120), 1'020'000);
+  live.cameras().OnFrame("top", Frame(0, 100), 1'000'000);
+  live.cameras().OnFrame("top", Frame(1, 120), 1'020'000);
   attention_points_t a{};
   a.seq = 3;
   a.num_cameras = 1;
