@@ -19,7 +19,9 @@ file(WRITE "${schema_header}.tmp" "${schema_text}")
 file(COPY_FILE "${schema_header}.tmp" "${schema_header}" ONLY_IF_DIFFERENT)
 
 add_library(msact_common
+  checkpoint_dir.cc
   clock.cc
+  episode_files.cc
   episode_io.cc
   heartbeat_state.cc
   image.cc

@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
-#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,6 +13,7 @@
 #include <sstream>
 
 #include "services/common/hdf5_handle.h"
+#include "services/common/episode_files.h"
 #include "services/common/image_codec.h"
 
 namespace msact {
@@ -373,10 +373,13 @@ struct EpisodeWriter::Impl {
     }
     ::close(fd);
     if (reserve_error == EOPNOTSUPP || reserve_error == ENOSYS) {
-      const std::optional<uint64_t> free = FreeBytesAt(partial);
-      if (free && *free < bytes) throw EpisodeWriteError(DiskFullMessage(bytes, *free));
+      const long long free = FreeBytes(partial);
+      if (free >= 0 && static_cast<uint64_t>(free) < bytes) {
+        throw EpisodeWriteError(DiskFullMessage(bytes, static_cast<uint64_t>(free)));
+      }
     } else if (reserve_error == ENOSPC || reserve_error == EDQUOT) {
-      throw EpisodeWriteError(DiskFullMessage(bytes, FreeBytesAt(partial).value_or(0)));
+      throw EpisodeWriteError(
+          DiskFullMessage(bytes, static_cast<uint64_t>(std::max(FreeBytes(partial), 0LL))));
     } else if (reserve_error != 0) {
       throw EpisodeWriteError("cannot reserve space: " + std::string(std::strerror(reserve_error)));
     }
@@ -386,13 +389,6 @@ struct EpisodeWriter::Impl {
     return "disk full: the next " + std::to_string(flush_interval_ticks) + " ticks need " +
            std::to_string(needed >> 10) + " KiB, " + std::to_string(free >> 10) +
            " KiB free (No space left on device)";
-  }
-
-  // [bytes] free to this user on the file system holding `path`; nullopt when unknown.
-  static std::optional<uint64_t> FreeBytesAt(const std::string& path) {
-    struct statvfs fs {};
-    if (::statvfs(path.c_str(), &fs) != 0) return std::nullopt;
-    return static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
   }
 };
 

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "services/common/build_info.h"
+#include "services/common/episode_files.h"
 #include "services/common/progress.h"
 #include "services/experiment/child_process.h"
 #include "services/stack/log_tail.h"
@@ -35,8 +36,7 @@ constexpr double kLockWaitS = 30;
 constexpr char kCallMarker[] = "== msact-experiment: ";
 
 double NowS() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 json ReadJson(const fs::path& path) {
@@ -75,13 +75,20 @@ int64_t CountFiles(const fs::path& dir, const std::regex& pattern) {
   return count;
 }
 
-const std::regex kEpisodeFile(R"(episode_\d+\.hdf5)");
+/// Finished episode files (not partials) in `dir`, as the trainer will read them.
+int64_t CountFinishedEpisodes(const std::string& dir) {
+  const std::vector<EpisodeFileEntry> entries = ListEpisodeFiles(dir);
+  return std::count_if(entries.begin(), entries.end(),
+                       [](const EpisodeFileEntry& e) { return !e.partial; });
+}
+
 const std::regex kEpisodeResult(R"(episode_\d+\.json)");
 
 /// The step of a checkpoints/step_N directory; 0 for none ("").
 int64_t CheckpointStep(const std::string& checkpoint_dir) {
-  return checkpoint_dir.empty() ? 0
-                                : std::stoll(fs::path(checkpoint_dir).filename().string().substr(5));
+  return checkpoint_dir.empty()
+             ? 0
+             : std::stoll(fs::path(checkpoint_dir).filename().string().substr(5));
 }
 
 /// The steps a training has reached by the last of its progress lines in a log. The trainer's
@@ -122,7 +129,7 @@ std::string LogTail(const std::string& log_path, int lines = 8) {
 int64_t UnitsDone(const Stage& stage, const Protocol& protocol) {
   switch (stage.kind) {
     case StageKind::kDemonstrations:
-      return CountFiles(stage.dir, kEpisodeFile);
+      return CountFinishedEpisodes(stage.dir);
     case StageKind::kTraining: {
       const std::string newest = NewestCheckpoint(stage.dir);
       const int64_t saved = CheckpointStep(newest);
@@ -326,15 +333,15 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
     }
   }
   const int64_t done_at_start =
-      stage.kind == StageKind::kTraining
-          ? CheckpointStep(resume)
-          : UnitsDone(stage, protocol_);
-  std::ofstream(log, std::ios::app) << "\n" << kCallMarker << stage.id << " from " << done_at_start
+      stage.kind == StageKind::kTraining ? CheckpointStep(resume) : UnitsDone(stage, protocol_);
+  std::ofstream(log, std::ios::app) << "\n"
+                                    << kCallMarker << stage.id << " from " << done_at_start
                                     << ", build " << BuildCommit() << "\n";
   std::fprintf(progress_, "experiment %s: stage %zu/%zu %s%s\n", protocol_.name.c_str(),
                stage_index_ + 1, stages_.size(), stage.id.c_str(),
-               resume.empty() ? (done_at_start > 0 ? " (continuing)" : "")
-                              : (" (resuming from " + fs::path(resume).filename().string() + ")").c_str());
+               resume.empty()
+                   ? (done_at_start > 0 ? " (continuing)" : "")
+                   : (" (resuming from " + fs::path(resume).filename().string() + ")").c_str());
   const double started_s = NowS();
   std::unique_ptr<ChildProcess> policy;
   if (stage.kind == StageKind::kEvaluation) {
@@ -358,8 +365,8 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       main.Stop();
       throw std::runtime_error(stage.id + ": the policy exited (code " +
                                std::to_string(policy->Wait()) + "); its log " +
-                               LogPath(protocol_, stage, "_serve") + " ends:" +
-                               LogTail(LogPath(protocol_, stage, "_serve")));
+                               LogPath(protocol_, stage, "_serve") +
+                               " ends:" + LogTail(LogPath(protocol_, stage, "_serve")));
     }
     PrintProgress(stage, done_at_start, started_s, false);
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -371,7 +378,7 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
   bool complete = code == 0;
   switch (stage.kind) {
     case StageKind::kDemonstrations:
-      complete = complete && CountFiles(dir, kEpisodeFile) == stage.episodes;
+      complete = complete && CountFinishedEpisodes(dir) == stage.episodes;
       break;
     case StageKind::kTraining:
       complete = complete && fs::exists(dir / "final" / "config.json");

@@ -26,12 +26,6 @@ std::string Bin(const CommandContext& context, const std::string& name) {
 
 }  // namespace
 
-std::string CheckpointDirName(int64_t step) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "step_%08lld", static_cast<long long>(step));
-  return name;
-}
-
 const char* StageKindName(StageKind kind) {
   switch (kind) {
     case StageKind::kDemonstrations:

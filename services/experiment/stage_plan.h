@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "services/common/checkpoint_dir.h"
 #include "services/experiment/protocol.h"
 
 namespace msact::experiment {
@@ -62,8 +63,6 @@ std::vector<std::string> StageCommand(const Protocol& protocol, const Stage& sta
 /// argv of the policy an evaluation serves (msact-policy serve of the stage's checkpoint).
 std::vector<std::string> ServeCommand(const Protocol& protocol, const Stage& stage,
                                       const CommandContext& context);
-/// "step_<N>" as the trainer names checkpoints/step_N (trainer.cc), zero-padded to 8 digits.
-std::string CheckpointDirName(int64_t step);
 
 /// The checkpoint an evaluation stage serves.
 std::string EvaluatedCheckpoint(const Stage& stage);

@@ -4,7 +4,6 @@ find_package(nlohmann_json REQUIRED)
 
 add_library(msact_recorder
   dataset_tools.cc
-  episode_files.cc
   log_import.cc
   quality_report.cc
   recorder.cc

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "services/common/robot_spec.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/repair.h"
 
 namespace msact {

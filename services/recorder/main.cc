@@ -11,7 +11,7 @@
 #include "services/common/robot_spec.h"
 #include "services/common/service_options.h"
 #include "services/common/shutdown.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/log_import.h"
 #include "services/recorder/recorder_bench.h"
 #include "services/recorder/recorder_service.h"

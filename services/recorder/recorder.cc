@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "services/common/channels.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 
 namespace msact {
 namespace {

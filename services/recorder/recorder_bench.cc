@@ -9,7 +9,7 @@
 
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 
 namespace msact {

@@ -9,7 +9,7 @@
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 
 namespace msact::viewer {
 namespace {

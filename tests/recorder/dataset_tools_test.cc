@@ -8,7 +8,7 @@
 #include <fstream>
 #include <functional>
 
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 #include "tests/common/test_support.h"
 #include "tests/recorder/test_traffic.h"

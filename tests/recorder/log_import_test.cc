@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <lcm/lcm-cpp.hpp>
 
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder_service.h"
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"

@@ -19,7 +19,7 @@
 
 #include "services/common/lcm_node.h"
 #include "services/recorder/dataset_tools.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/repair.h"
 #include "tests/recorder/test_traffic.h"
 

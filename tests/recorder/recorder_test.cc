@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "tests/common/act_layout.h"
 #include "tests/recorder/test_traffic.h"
 

@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "services/recorder/dataset_tools.h"
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"

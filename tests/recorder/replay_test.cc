@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 #include "services/recorder/recorder_service.h"
 #include "tests/common/test_support.h"

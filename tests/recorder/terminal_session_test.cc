@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
 

@@ -5,10 +5,10 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <regex>
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/episode_files.h"
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
 #include "services/common/progress.h"
@@ -75,20 +75,15 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
   if (!fs::is_directory(episode_dir)) {
     throw DatasetError("episode directory " + episode_dir + " does not exist");
   }
-  const std::regex pattern(R"(episode_(\d+)\.hdf5)");
-  std::vector<std::pair<long, std::string>> files;
-  for (const auto& entry : fs::directory_iterator(episode_dir)) {
-    std::smatch m;
-    const std::string name = entry.path().filename().string();
-    if (entry.is_regular_file() && std::regex_match(name, m, pattern)) {
-      files.emplace_back(std::stol(m[1]), entry.path().string());
-    }
+  // Finished files only: a partial is not training data until repaired.
+  std::vector<std::string> files;
+  for (const EpisodeFileEntry& entry : ListEpisodeFiles(episode_dir)) {
+    if (!entry.partial) files.push_back(entry.path);
   }
   if (files.empty()) throw DatasetError("no episode_*.hdf5 files in " + episode_dir);
-  std::sort(files.begin(), files.end());
 
   const int64_t joints = model_.num_joints;
-  for (const auto& [index, path] : files) {
+  for (const std::string& path : files) {
     auto episode = std::make_unique<Episode>();
     episode->path = path;
     episode->reader = std::make_unique<EpisodeReader>(path);
@@ -109,8 +104,9 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
     episode->num_ticks = episode->reader->num_ticks();
     if (episode->num_ticks < 1) throw DatasetError(path + " has no ticks");
     if (!episode->reader->complete()) {
-      throw DatasetError(path + " is unfinished (its writer never closed it): repair it with "
-                                "msact-recorder repair, or move it away");
+      throw DatasetError(path +
+                         " is unfinished (its writer never closed it): repair it with "
+                         "msact-recorder repair, or move it away");
     }
     episode->sim = episode->reader->metadata().sim;
     episode->jpeg = layout.storage == ImageStorage::kJpeg;
@@ -139,15 +135,17 @@ EpisodeDataset::EpisodeDataset(const std::string& episode_dir, const ModelConfig
   frames_cached_ = needed_mb <= budget_mb && budget_mb > 0;
   if (frames_cached_) {
     frame_cache_mb_ = needed_mb;
-    spdlog::info("holding {} camera(s) x {} frames decoded in RAM at {}x{} ({:.0f} MiB of a "
-                 "{:.0f} MiB budget)",
-                 model_.camera_names.size(), num_ticks(), model_.image_height_px,
-                 model_.image_width_px, needed_mb, budget_mb);
+    spdlog::info(
+        "holding {} camera(s) x {} frames decoded in RAM at {}x{} ({:.0f} MiB of a "
+        "{:.0f} MiB budget)",
+        model_.camera_names.size(), num_ticks(), model_.image_height_px, model_.image_width_px,
+        needed_mb, budget_mb);
   } else {
-    spdlog::warn("the decoded frames would take {:.0f} MiB, more than the {:.0f} MiB frame "
-                 "cache budget (--frame-cache-mb; default half the available memory): frames "
-                 "are read and decoded from the files for every sample",
-                 needed_mb, budget_mb);
+    spdlog::warn(
+        "the decoded frames would take {:.0f} MiB, more than the {:.0f} MiB frame "
+        "cache budget (--frame-cache-mb; default half the available memory): frames "
+        "are read and decoded from the files for every sample",
+        needed_mb, budget_mb);
   }
   ProgressBar progress("decode frames", static_cast<int64_t>(episodes_.size()));
   for (size_t i = 0; i < episodes_.size(); ++i) {

@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
+#include "services/common/checkpoint_dir.h"
 #include "services/common/episode_io.h"
 #include "services/common/progress.h"
 #include "services/policy/model/checkpoint.h"
@@ -47,12 +48,6 @@ std::string RunJson(const TrainConfig& c) {
     << ", \"weight_decay\": " << c.weight_decay << ", \"precision\": \"" << ToString(c.precision)
     << "\", \"resnet18_weights\": \"" << c.resnet18_weights << "\"}";
   return s.str();
-}
-
-std::string StepDirName(int64_t step) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "step_%08lld", static_cast<long long>(step));
-  return name;
 }
 
 // Plots every row of metrics.csv (so a resumed run's picture covers the whole history).
@@ -268,7 +263,7 @@ TrainSummary Train(const TrainConfig& config) {
       PlotMetrics(csv_path, png_path);
     }
     if (done % config.checkpoint_interval == 0 && done != config.steps) {
-      save(out_dir / "checkpoints" / StepDirName(done));
+      save(out_dir / "checkpoints" / CheckpointDirName(done));
       PlotMetrics(csv_path, png_path);
     }
     progress.Update(done - start_step, suffix);

@@ -1,4 +1,4 @@
-#include "services/recorder/episode_files.h"
+#include "services/common/episode_files.h"
 
 #include <hdf5.h>
 #include <sys/statvfs.h>
