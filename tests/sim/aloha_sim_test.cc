@@ -2,12 +2,19 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 
 namespace msact::sim {
 namespace {
 
-const std::string kReference = MSACT_ALOHA_REFERENCE_DIR;
+// ACT's own scene files (reference data, not part of the project): $MSACT_ALOHA_REFERENCE_DIR,
+// else ../shared beside the source tree. CI sets MSACT_REQUIRE_ALOHA_REFERENCE so that their
+// absence fails there instead of skipping.
+const std::string kReference = [] {
+  const char* dir = std::getenv("MSACT_ALOHA_REFERENCE_DIR");
+  return std::string(dir != nullptr && *dir != '\0' ? dir : MSACT_ALOHA_REFERENCE_DIR);
+}();
 
 void ExpectAlohaLayout(const mjModel* m, int objects, int expected_ncam_at_least) {
   for (const char* side : {"left", "right"}) {
@@ -42,7 +49,11 @@ TEST(AlohaSimTest, OwnScenesHaveTheAlohaLayout) {
 }
 
 TEST(AlohaSimTest, OriginalActScenesLoadUnchanged) {
-  if (!std::filesystem::exists(kReference)) GTEST_SKIP() << "no " << kReference;
+  if (!std::filesystem::exists(kReference)) {
+    const char* required = std::getenv("MSACT_REQUIRE_ALOHA_REFERENCE");
+    if (required != nullptr && *required != '\0') FAIL() << "no ACT reference scene at " << kReference;
+    GTEST_SKIP() << "no " << kReference;
+  }
   const RobotConfig robot = RobotConfig::OriginalAloha();
   AlohaSim transfer({kReference + "/bimanual_viperx_transfer_cube.xml"}, TaskId::kTransferCube,
                     robot);
