@@ -9,14 +9,6 @@ namespace {
 constexpr size_t kJitterWindow = 4096;
 }
 
-double Percentile(std::vector<float> values, double p) {
-  if (values.empty()) return 0.0;
-  const size_t rank = static_cast<size_t>(
-      std::clamp(std::ceil(p / 100.0 * values.size()) - 1.0, 0.0, values.size() - 1.0));
-  std::nth_element(values.begin(), values.begin() + rank, values.end());
-  return values[rank];
-}
-
 RateLoop::RateLoop(int64_t period_us, Clock* clock) : period_us_(period_us), clock_(clock) {
   if (period_us <= 0) throw std::invalid_argument("RateLoop: period_us must be positive");
   if (clock == nullptr) throw std::invalid_argument("RateLoop: clock must not be null");

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "services/common/clock.h"
+#include "services/common/percentile.h"
 
 namespace msact {
 
@@ -59,8 +60,5 @@ class RateLoop {
   std::vector<float> jitter_window_us_;  // bounded ring of recent jitters for the p99
   size_t jitter_next_ = 0;
 };
-
-/// p-th percentile (0..100) of `values` by nearest rank; 0 for an empty vector. Copies.
-double Percentile(std::vector<float> values, double p);
 
 }  // namespace msact

@@ -84,10 +84,10 @@ TEST(RateLoopTest, RealClockAveragesItsPeriod) {
 }
 
 TEST(RateLoopTest, PercentileByNearestRank) {
-  EXPECT_DOUBLE_EQ(Percentile({}, 50), 0);
-  EXPECT_DOUBLE_EQ(Percentile({5, 1, 3, 2, 4}, 50), 3);
-  EXPECT_DOUBLE_EQ(Percentile({5, 1, 3, 2, 4}, 100), 5);
-  EXPECT_DOUBLE_EQ(Percentile({5, 1, 3, 2, 4}, 0), 1);
+  EXPECT_DOUBLE_EQ(Percentile(std::vector<float>{}, 50), 0);
+  EXPECT_DOUBLE_EQ(Percentile(std::vector<float>{5, 1, 3, 2, 4}, 50), 3);
+  EXPECT_DOUBLE_EQ(Percentile(std::vector<float>{5, 1, 3, 2, 4}, 100), 5);
+  EXPECT_DOUBLE_EQ(Percentile(std::vector<float>{5, 1, 3, 2, 4}, 0), 1);
 }
 
 }  // namespace

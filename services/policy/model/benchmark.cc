@@ -16,18 +16,13 @@
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/model/synthetic_scene.h"
+#include "services/common/percentile.h"
 
 namespace msact::policy {
 namespace {
 
 constexpr const char* kBenchCameras[] = {"top", "front", "left_wrist", "right_wrist"};
 constexpr int kMaxBenchCameras = 4;
-
-double Percentile(std::vector<double> values, double q) {
-  std::sort(values.begin(), values.end());
-  const size_t index = static_cast<size_t>(std::ceil(q * values.size())) - 1;
-  return values[std::min(index, values.size() - 1)];
-}
 
 class Stopwatch {
  public:
@@ -164,7 +159,7 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
 }
 
 double Median(const std::vector<double>& values) {
-  return values.empty() ? 0 : Percentile(values, 0.5);
+  return values.empty() ? 0 : Percentile(values, 50);
 }
 
 double Mean(const std::vector<double>& values) {
@@ -224,7 +219,7 @@ ModelConfig BenchModelConfig(Variant variant, const BenchOptions& options) {
 double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
   std::vector<double> ratios;
   for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) ratios.push_back(b[i] / a[i]);
-  return ratios.empty() ? 0 : Percentile(ratios, 0.5);
+  return ratios.empty() ? 0 : Percentile(ratios, 50);
 }
 
 std::string LoadedBlasLibraries() {
@@ -297,7 +292,7 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
   out << std::fixed << std::setprecision(1);
   for (const Subject& s : subjects) {
     out << std::left << std::setw(6) << ToString(s.variant) << std::right << " forward p50 "
-        << Percentile(s.forward_ms, 0.5) << " ms, p99 " << Percentile(s.forward_ms, 0.99)
+        << Percentile(s.forward_ms, 50) << " ms, p99 " << Percentile(s.forward_ms, 99)
         << " ms, mean " << Mean(s.forward_ms) << " ms";
     if (!s.train_step_ms.empty()) {
       const double step_ms = Median(s.train_step_ms);
