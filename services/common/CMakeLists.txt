@@ -22,7 +22,9 @@ add_library(msact_common
   checkpoint_dir.cc
   clock.cc
   episode_files.cc
-  episode_io.cc
+  episode_hdf5.cc
+  episode_reader.cc
+  episode_writer.cc
   heartbeat_state.cc
   image.cc
   image_codec.cc
