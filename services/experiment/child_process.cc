@@ -8,6 +8,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <thread>
@@ -71,13 +72,27 @@ int ChildProcess::Wait() {
 int ChildProcess::Stop() {
   if (!Running()) return exit_code_;
   kill(pid_, SIGTERM);
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(stop_timeout_ms_);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::milliseconds(stop_timeout_ms_);
   while (Running() && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   if (Running()) kill(pid_, SIGKILL);
   return Wait();
+}
+
+std::string BinaryBuild(const std::string& binary) {
+  std::string quoted = "'";
+  for (char c : binary) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  quoted += "'";
+  std::FILE* pipe = ::popen((quoted + " --version 2>/dev/null").c_str(), "r");
+  if (pipe == nullptr) return "unknown";
+  std::string out;
+  char buffer[256];
+  while (std::fgets(buffer, sizeof(buffer), pipe) != nullptr) out += buffer;
+  const int status = ::pclose(pipe);
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+  return status == 0 && !out.empty() && out.find('\n') == std::string::npos ? out : "unknown";
 }
 
 }  // namespace msact::experiment

@@ -34,4 +34,9 @@ class ChildProcess {
   int stop_timeout_ms_;
 };
 
+/// The commit `binary --version` prints (msact-sim and msact-policy print theirs), so a stage's
+/// record names the code of the programs that made its results and not only the runner's;
+/// "unknown" when it prints nothing or fails.
+std::string BinaryBuild(const std::string& binary);
+
 }  // namespace msact::experiment

@@ -231,6 +231,16 @@ std::vector<StageStatus> ReadStatus(const Protocol& protocol) {
     if (!record.is_null()) {
       status.wall_s = record.value("wall_s", 0.0);
       status.build = record.value("build", "");
+      // The children's commits, when they differ from the runner's.
+      std::string children;
+      if (record.contains("child_builds") && record["child_builds"].is_object()) {
+        for (const auto& [program, build] : record["child_builds"].items()) {
+          if (build.is_string() && build.get<std::string>() != status.build) {
+            children += (children.empty() ? "" : ", ") + program + " " + build.get<std::string>();
+          }
+        }
+      }
+      if (!children.empty()) status.build += " (" + children + ")";
       if (record.value("complete", false)) {
         status.state = StageStatus::State::kComplete;
         status.done = status.total;
@@ -267,6 +277,10 @@ void AdoptStage(const Protocol& protocol, const std::string& stage_id, bool comp
 ExperimentRunner::ExperimentRunner(Protocol protocol, CommandContext context, std::FILE* progress)
     : protocol_(std::move(protocol)), context_(std::move(context)), progress_(progress) {
   stages_ = PlanStages(protocol_);
+  for (const char* program : {"msact-sim", "msact-policy"}) {
+    child_builds_.emplace_back(program,
+                               BinaryBuild((fs::path(context_.bin_dir) / program).string()));
+  }
 }
 
 bool ExperimentRunner::Run(const std::function<bool()>& stop_requested) {
@@ -334,9 +348,11 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
   }
   const int64_t done_at_start =
       stage.kind == StageKind::kTraining ? CheckpointStep(resume) : UnitsDone(stage, protocol_);
+  std::string children;
+  for (const auto& [program, build] : child_builds_) children += ", " + program + " " + build;
   std::ofstream(log, std::ios::app) << "\n"
                                     << kCallMarker << stage.id << " from " << done_at_start
-                                    << ", build " << BuildCommit() << "\n";
+                                    << ", build " << BuildCommit() << children << "\n";
   std::fprintf(progress_, "experiment %s: stage %zu/%zu %s%s\n", protocol_.name.c_str(),
                stage_index_ + 1, stages_.size(), stage.id.c_str(),
                resume.empty()
@@ -396,6 +412,9 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
   if (units_run > 0) record["seconds_per_unit"] = run_s / static_cast<double>(units_run);
   record["complete"] = true;
   record["build"] = BuildCommit();
+  nlohmann::json child_builds = nlohmann::json::object();
+  for (const auto& [program, build] : child_builds_) child_builds[program] = build;
+  record["child_builds"] = std::move(child_builds);
   WriteJsonAtomically(dir / kRecordFile, record);
   PrintProgress(stage, done_at_start, started_s, true);
   return true;

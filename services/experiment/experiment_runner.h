@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "services/experiment/protocol.h"
@@ -19,7 +20,8 @@ struct StageStatus {
   int64_t done = 0;        ///< units finished: episodes (demonstrations, evaluation) or steps
   int64_t total = 0;       ///< units the stage has
   double wall_s = 0;       ///< this stage's run time so far, over every run
-  std::string build;       ///< commit of the binaries that completed it
+  /// Commit of the runner that completed it, then its children's where they differ.
+  std::string build;
 };
 const char* StageStateName(StageStatus::State state);
 
@@ -62,6 +64,9 @@ class ExperimentRunner {
   CommandContext context_;
   std::FILE* progress_;
   std::vector<Stage> stages_;
+  /// The commit each child program reports (msact-sim, msact-policy), asked once per run and
+  /// written into every stage record it completes as "child_builds".
+  std::vector<std::pair<std::string, std::string>> child_builds_;
   size_t stage_index_ = 0;
   double last_print_s_ = 0;
 };

@@ -11,6 +11,9 @@
 
 #include <CLI/CLI.hpp>
 
+#ifdef MSACT_POLICY_HAS_BUILD_INFO
+#include "services/common/build_info.h"
+#endif
 #include "services/common/image_size.h"
 #include "services/policy/model/benchmark.h"
 #include "services/policy/model/host_memory.h"
@@ -76,6 +79,11 @@ CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
 int DoMain(int argc, char** argv) {
   CLI::App app{"msact-policy: MSACT model, training and benchmark"};
   app.require_subcommand(1);
+#ifdef MSACT_POLICY_HAS_BUILD_INFO
+  // What a record of results names (msact-experiment asks each child it runs).
+  app.set_version_flag("--version", std::string(BuildCommit()),
+                       "print the commit this binary was built from and exit");
+#endif
   BenchFlags bench;
   CLI::App* bench_cmd = AddBenchCommand(app, &bench);
 #ifdef MSACT_POLICY_HAS_TRAIN

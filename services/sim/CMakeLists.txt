@@ -29,4 +29,4 @@ target_link_libraries(msact_sim
 target_include_directories(msact_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR} ${EGL_INCLUDE_DIR})
 
 add_executable(msact-sim main.cc)
-target_link_libraries(msact-sim PRIVATE msact_sim msact_project_options)
+target_link_libraries(msact-sim PRIVATE msact_sim msact_build_info msact_project_options)

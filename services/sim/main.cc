@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "services/common/build_info.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -179,6 +180,9 @@ int main(int argc, char** argv) {
   Flags f;
   CLI::App app("msact-sim: MuJoCo ALOHA simulator, scripted demonstrations, evaluation");
   app.require_subcommand(1);
+  // What a record of results names (msact-experiment asks each child it runs).
+  app.set_version_flag("--version", std::string(msact::BuildCommit()),
+                       "print the commit this binary was built from and exit");
   app.fallthrough();  // common flags (--lcm-url, ...) may follow the subcommand
   msact::AddCommonOptions(&app, &f.common);
   auto scene_flags = [&f](CLI::App* cmd) {

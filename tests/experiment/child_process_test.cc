@@ -3,8 +3,9 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
-#include <fstream>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <thread>
 
@@ -46,6 +47,17 @@ TEST(ChildProcessTest, AMissingProgramIsAnErrorNotAChild) {
                std::runtime_error);
   EXPECT_THROW(ChildProcess({"/bin/true"}, (dir.path() / "missing/dir/c.log").string()),
                std::runtime_error);
+}
+
+TEST(ChildProcessTest, BinaryBuildIsWhatTheProgramsVersionFlagPrints) {
+  testing::ScopedTempDir dir("msact_binary_build");
+  const std::string program = (dir.path() / "it's a program").string();
+  std::ofstream(program) << "#!/bin/sh\n[ \"$1\" = --version ] && echo 1b182e9-dirty\n";
+  std::filesystem::permissions(program, std::filesystem::perms::owner_all);
+  EXPECT_EQ(BinaryBuild(program), "1b182e9-dirty");
+  std::ofstream(program) << "#!/bin/sh\nexit 3\n";
+  EXPECT_EQ(BinaryBuild(program), "unknown");
+  EXPECT_EQ(BinaryBuild((dir.path() / "absent").string()), "unknown");
 }
 
 }  // namespace

@@ -125,6 +125,12 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
   const std::string report = Read(out / "report.md");
   EXPECT_NE(report.find("| msact | "), std::string::npos) << report;
   EXPECT_NE(report.find("| train transfer_cube/msact | complete | 60/60"), std::string::npos);
+  // Each stage names the commits of the programs that made it, not only the runner's.
+  const auto record = nlohmann::json::parse(Read(out / "train/transfer_cube/msact/stage.json"));
+  for (const char* program : {"msact-sim", "msact-policy"}) {
+    const std::string build = record["child_builds"].value(program, "");
+    EXPECT_FALSE(build.empty() || build == "unknown") << program << ": " << record.dump();
+  }
   // Traced episodes give drift figures for msact (points) and intensities for both.
   const auto results = nlohmann::json::parse(Read(out / "results.json"));
   EXPECT_GT(results["tasks"]["transfer_cube"]["drift"]["msact"]["ticks"].get<int>(), 40);
