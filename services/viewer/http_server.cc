@@ -111,6 +111,9 @@ HttpServer::~HttpServer() {
 }
 
 HttpResponse HttpServer::Dispatch(const HttpRequest& request) const {
+  if (request.method != "GET" && request.method != "POST") {
+    return HttpResponse::Error(405, request.method + " is not served: GET or POST");
+  }
   const auto it = routes_.find(request.path);
   if (it == routes_.end()) return HttpResponse::Error(404, "no such page: " + request.path);
   try {

@@ -42,7 +42,8 @@ using HttpHandler = std::function<HttpResponse(const HttpRequest&)>;
 /// A small HTTP/1.1 server (civetweb) that routes exact paths to handlers, for the viewer.
 /// Handlers run on the server's worker threads, concurrently: what they touch must be
 /// thread-safe. A handler that throws answers 500 with the message; nothing escapes into
-/// civetweb. Request bodies above 64 KiB are refused (413).
+/// civetweb. Only GET and POST are served (else 405); request bodies above 64 KiB are refused
+/// (413).
 class HttpServer {
  public:
   /// Every request header a handler may read (lower-case).

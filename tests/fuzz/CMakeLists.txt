@@ -6,8 +6,10 @@ target_compile_definitions(lcm_fuzz_test PRIVATE
   MSACT_SIM_BINARY="$<TARGET_FILE:msact-sim>"
   MSACT_RECORDER_BINARY="$<TARGET_FILE:msact-recorder>"
   MSACT_POLICY_BINARY="$<TARGET_FILE:msact-policy>"
-  MSACT_ARM_BRIDGE_BINARY="$<TARGET_FILE:msact-arm-bridge>")
-add_dependencies(lcm_fuzz_test msact-sim msact-recorder msact-policy msact-arm-bridge)
+  MSACT_ARM_BRIDGE_BINARY="$<TARGET_FILE:msact-arm-bridge>"
+  MSACT_VIEWER_BINARY="$<TARGET_FILE:msact-viewer>")
+add_dependencies(lcm_fuzz_test msact-sim msact-recorder msact-policy msact-arm-bridge
+                 msact-viewer)
 
 msact_add_test(NAME episode_fuzz_test SOURCES episode_fuzz_test.cc LIBS msact_common
                LABELS "fuzz;integration" TIMEOUT 300)

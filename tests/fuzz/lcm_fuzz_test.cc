@@ -77,9 +77,12 @@ TEST(LcmFuzzTest, EveryServiceSurvivesHostileTrafficWithItsHeartbeatAndBoundedMe
          "top", "--image", "48x64", "--sim"});
   spawn("policy", "msact-policy",
         {MSACT_POLICY_BINARY, "serve", "--checkpoint", checkpoint.string(), "--threads", "1"});
-  spawn("arms", "msact-arm-bridge",
-        {MSACT_ARM_BRIDGE_BINARY, "run", "--bus", "emulated", "--no-ceremonies",
-         "--accept-chunks"});
+  spawn("viewer", "msact-viewer",
+        {MSACT_VIEWER_BINARY, "--listen", "127.0.0.1:0", "--dataset",
+         (dir.path() / "episodes").string()});
+  spawn(
+      "arms", "msact-arm-bridge",
+      {MSACT_ARM_BRIDGE_BINARY, "run", "--bus", "emulated", "--no-ceremonies", "--accept-chunks"});
 
   LcmNode listener(url, "lcm-fuzz-test");
   listener.Subscribe<service_heartbeat_t>(

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
+#include <set>
 
 #include "msact/recorder_control_t.hpp"
 #include "msact/recorder_status_t.hpp"
@@ -107,6 +109,7 @@ TEST_F(ViewerServiceTest, ServesThePageTheLiveStateAndFramesAsJpeg) {
   EXPECT_NE(page.body.find("/viewer.js"), std::string::npos);
   EXPECT_EQ(testing::HttpRequest(service_->port(), "GET", "/viewer.js").status, 200);
   EXPECT_EQ(testing::HttpRequest(service_->port(), "GET", "/nothing").status, 404);
+  EXPECT_EQ(testing::HttpRequest(service_->port(), "DELETE", "/api/live").status, 405);
 
   image_t frame = RawFrame(5'000, 200);
   peer_.Publish(CameraChannel("top"), &frame);
@@ -264,6 +267,71 @@ TEST_F(ViewerServiceTest, AlohaColourJpegEpisodesAreShownInTrueColours) {
   const Image shown = codec.DecodeJpeg(std::vector<uint8_t>(r.body.begin(), r.body.end()));
   EXPECT_NEAR(shown.data[0], 200, 6);
   EXPECT_NEAR(shown.data[2], 10, 6);
+}
+
+// Whatever a client sends — any method, path, query or body, with or without the control
+// header — gets an answer of a known status, and the viewer goes on serving.
+TEST_F(ViewerServiceTest, HostileRequestsGetAnAnswerAndTheViewerGoesOn) {
+  Start(true);
+  recorder_status_t status{};
+  status.state = recorder_status_t::STATE_IDLE;
+  peer_.Publish(kRecorderStatusChannel, &status);
+  ASSERT_TRUE(PollUntil([&] { return GetJson("/api/live")["recorder"]["seen"].get<bool>(); }));
+  std::mt19937 random(20261216);
+  const std::vector<std::string> methods = {"GET", "POST", "PUT", "DELETE", "HEAD", "OPTIONS"};
+  const std::vector<std::string> paths = {"/",
+                                          "/viewer.js",
+                                          "/api/live",
+                                          "/api/frame",
+                                          "/api/recorder",
+                                          "/api/dataset",
+                                          "/api/dataset/episode",
+                                          "/api/dataset/frame",
+                                          "/api/../../etc/passwd",
+                                          "/%00",
+                                          "//api/live"};
+  const std::vector<std::string> keys = {"camera", "seq", "name", "tick", "action", "x"};
+  const std::vector<std::string> values = {"top",
+                                           "-1",
+                                           "0",
+                                           "99999999999999999999",
+                                           "episode_0.hdf5",
+                                           "../episode_0.hdf5",
+                                           "%2e%2e%2fepisode_0.hdf5",
+                                           "%",
+                                           "%zz",
+                                           "",
+                                           std::string(3000, 'a'),
+                                           "1e9",
+                                           "-0x10"};
+  const std::vector<std::string> bodies = {
+      "",
+      "{",
+      "null",
+      "[]",
+      R"({"action": 5})",
+      R"({"action": "start", "countdown_s": 1e308})",
+      R"({"action": "start", "countdown_s": -1, "duration_s": "x"})",
+      R"({"action": "keep"})",
+      R"({"action": "cancel"})",
+      std::string(70 * 1024, '{')};
+  const std::set<int> known = {200, 202, 400, 403, 404, 405, 409, 413, 422};
+  const auto pick = [&](const auto& list) { return list[random() % list.size()]; };
+  for (int i = 0; i < 400; ++i) {
+    std::string path = pick(paths);
+    for (int q = static_cast<int>(random() % 4); q > 0; --q) {
+      path += (path.find('?') == std::string::npos ? "?" : "&") + pick(keys) + "=" + pick(values);
+    }
+    const std::string headers = random() % 2 ? "X-Msact-Control: 1\r\n" : "";
+    const std::string method = pick(methods);
+    const testing::HttpResult r =
+        testing::HttpRequest(service_->port(), method, path, pick(bodies), headers);
+    if (method == "HEAD") continue;  // no body to read back
+    EXPECT_TRUE(known.count(r.status)) << method << " " << path << " -> " << r.status;
+    if (i % 50 == 0) service_->Poll(0);
+  }
+  EXPECT_EQ(testing::HttpRequest(service_->port(), "GET", "/api/live").status, 200);
+  EXPECT_EQ(testing::HttpRequest(service_->port(), "GET", "/api/dataset").status, 200);
 }
 
 TEST_F(ViewerServiceTest, ADamagedEpisodeIsListedWithItsErrorAndRefusedWhenOpened) {
