@@ -229,14 +229,20 @@ TEST_F(ViewerBrowserTest, TheLivePageDrawsWhatTheStackPublishesAndRecordsFromThe
     return drawn.is_object() && drawn["f"].get<int>() >= 2 && drawn["p"].get<int>() == 3;
   })) << "no frame with attention points drawn";
   const json first = browser.Evaluate("({f: " + view + ".frames_drawn, s: " + view +
-                                      ".displayed_seq, polls: window.msactViewer.state.polls})");
+                                      ".displayed_seq, polls: window.msactViewer.state.polls, "
+                                      "newest: window.msactViewer.state.joint_newest_utime})");
   WaitFor(2, [] { return false; });
   const json second = browser.Evaluate("({f: " + view + ".frames_drawn, s: " + view +
                                        ".displayed_seq, polls: window.msactViewer.state.polls, "
-                                       "joints: window.msactViewer.state.joint_samples})");
+                                       "joints: window.msactViewer.state.joint_samples, "
+                                       "newest: window.msactViewer.state.joint_newest_utime})");
   EXPECT_GT(second["f"].get<int>(), first["f"].get<int>() + 5) << "frames do not advance";
   EXPECT_GT(second["s"].get<int64_t>(), first["s"].get<int64_t>());
   EXPECT_GT(second["joints"].get<int>(), 50) << "the joint plot has no samples";
+  EXPECT_GT(second["polls"].get<int>(), first["polls"].get<int>() + 5)
+      << "the page stopped polling";
+  EXPECT_GT(second["newest"].get<double>(), first["newest"].get<double>() + 1e6)
+      << "the joint plot did not move";
 
   // Freeze the page, then compare what it drew with what the policy published.
   browser.Evaluate("document.getElementById('pause').click()");

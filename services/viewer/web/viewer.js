@@ -147,10 +147,12 @@ function updateCameras(live) {
   });
 }
 
-function updateJoints(joints) {
+function updateJoints(joints, now_utime) {
   if (!joints.names.length) return;
   state.joint_samples = joints.state.t_s.length;
-  state.joint_newest_t_s = joints.state.t_s.length ? joints.state.t_s[joints.state.t_s.length - 1] : null;
+  // When the newest plotted state arrived [us since epoch], so a reader can tell the plot moved.
+  const t = joints.state.t_s;
+  state.joint_newest_utime = t.length ? Math.round(now_utime + t[t.length - 1] * 1e6) : null;
   const series = [
     { t: joints.state.t_s, values: joints.state.values, dash: [], colour: '#5ac8fa' },
     { t: joints.command.t_s, values: joints.command.values, dash: [5, 3], colour: '#ffd60a' },
@@ -223,7 +225,7 @@ async function poll() {
     $('link').className = 'badge ok';
     updateHeader(live);
     updateCameras(live);
-    if (!state.paused) updateJoints(live.joints);
+    if (!state.paused) updateJoints(live.joints, live.now_utime);
     updateServices(live);
     updateRecording(live);
   } catch (error) {
