@@ -16,7 +16,7 @@
 #include "services/common/lcm_node.h"
 #include "services/common/shutdown.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr std::array<aloha::Side, 2> kSides = {aloha::Side::kLeft, aloha::Side::kRight};
@@ -214,4 +214,4 @@ int RunKeygen(const std::string& path, bool force) {
   return 0;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

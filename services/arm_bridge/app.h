@@ -8,7 +8,7 @@
 #include "services/arm_bridge/bridge.h"
 #include "services/common/service_options.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// Where the bridge's arms are.
 enum class BusKind {
@@ -60,4 +60,4 @@ int RunKeygen(const std::string& path, bool force);
 std::array<std::array<std::string, aloha::kNumArms>, 2> PortsIn(const ArmBridgeConfig& config,
                                                                 const std::string& dir);
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -7,7 +7,7 @@
 #include <set>
 #include <sstream>
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 using nlohmann::json;
@@ -276,4 +276,4 @@ double ArmCodec::CommandFromJoint(int joint, double joint_rad) const {
                                      : robot_->NormalizeLeaderJoint(joint_rad);
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -8,7 +8,7 @@
 #include "services/arm_bridge/control_table.h"
 #include "services/common/robot_spec.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// The two kinds of arm on an ALOHA rig.
 enum class ArmRole {
@@ -110,4 +110,4 @@ class ArmCodec {
   std::array<double, aloha::kJointsPerArm> torque_constant_{};
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace msact {
+namespace msact::arm_bridge {
 
 namespace {
 constexpr std::array<aloha::Side, 2> kSides = {aloha::Side::kLeft, aloha::Side::kRight};
@@ -106,4 +106,4 @@ std::array<std::array<std::string, aloha::kNumArms>, 2> EmulatedRig::paths() con
   return paths;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -12,7 +12,7 @@
 #include "services/arm_bridge/emulated_servo.h"
 #include "services/arm_bridge/serial_port.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// The arms a bridge drives: for each role and side a serial port, its bus and the arm on it.
 /// Owns all of them; arm() pointers stay valid for the rig's lifetime. Not thread-safe.
@@ -75,4 +75,4 @@ class EmulatedRig {
   std::array<std::unique_ptr<dxl::EmulatedBusServer>, 4> servers_;
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

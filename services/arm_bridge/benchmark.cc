@@ -16,7 +16,7 @@
 #include "services/arm_bridge/bridge.h"
 #include "services/common/rate_loop.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr std::array<aloha::Side, 2> kSides = {aloha::Side::kLeft, aloha::Side::kRight};
@@ -212,4 +212,4 @@ int RunBenchmark(const BenchConfig& config) {
   return 0;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

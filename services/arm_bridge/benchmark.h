@@ -4,7 +4,7 @@
 
 #include "services/common/service_options.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 struct BenchConfig {
   CommonOptions common;
@@ -20,4 +20,4 @@ struct BenchConfig {
 /// Returns the exit code.
 int RunBenchmark(const BenchConfig& config);
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

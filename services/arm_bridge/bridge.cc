@@ -8,7 +8,7 @@
 #include "services/common/rate_loop.h"
 #include "services/common/shutdown.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr std::array<aloha::Side, 2> kSides = {aloha::Side::kLeft, aloha::Side::kRight};
@@ -653,4 +653,4 @@ void ArmBridge::ReportServiceState() {
   }
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

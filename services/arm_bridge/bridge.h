@@ -20,7 +20,7 @@
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// Thrown when the bridge cannot start: an arm does not configure, options contradict.
 class BridgeError : public std::runtime_error {
@@ -194,4 +194,4 @@ class ArmBridge {
   std::string faults_;        // of the arms, as of the last UpdateMetrics
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 
-namespace msact {
+namespace msact::arm_bridge {
 
 bool ChunkExecutor::Add(const action_chunk_t& chunk, std::string* reason) {
   if (chunk.num_joints != aloha::kNumJoints || chunk.num_steps < 1 ||
@@ -65,4 +65,4 @@ void ChunkExecutor::Prune(int64_t tick_seq) {
   }
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -8,7 +8,7 @@
 #include "msact/action_chunk_t.hpp"
 #include "services/arm_bridge/motion_limiter.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 struct ChunkExecutorOptions {
   /// ACT's temporal ensembling: average every chunk that covers a tick with weights
@@ -45,4 +45,4 @@ class ChunkExecutor {
   std::deque<Chunk> chunks_;  // oldest first
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

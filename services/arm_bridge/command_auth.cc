@@ -13,7 +13,7 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 int HexValue(char c) {
@@ -107,4 +107,4 @@ bool VerifyCommand(const arm_command_t& msg, const CommandKey& key) {
   return CRYPTO_memcmp(mac.data(), msg.auth.data(), mac.size()) == 0;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace msact {
+namespace msact::arm_bridge {
 
 const char* RejectionMetric(Rejection reason) {
   switch (reason) {
@@ -111,4 +111,4 @@ std::optional<Rejection> CommandFilter::Evaluate(const arm_command_t& msg, int64
   return std::nullopt;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

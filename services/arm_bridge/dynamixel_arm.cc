@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace msact {
+namespace msact::arm_bridge {
 
 namespace a = dxl::address;
 
@@ -284,4 +284,4 @@ bool DynamixelArm::RebootFaultedServos() {
   return Recover();
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

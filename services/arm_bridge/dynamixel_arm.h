@@ -9,7 +9,7 @@
 #include "services/arm_bridge/dynamixel_bus.h"
 #include "services/common/clock.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// The measured state of one arm in the units of the LCM 7-vector (see ArmCodec).
 struct ArmState {
@@ -120,4 +120,4 @@ class DynamixelArm {
   int good_reads_since_fault_ = 0;
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -10,6 +10,7 @@
 namespace {
 
 using namespace msact;
+using namespace msact::arm_bridge;
 
 void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::string* bus,
                  std::string* hold, std::vector<std::string>* sources) {

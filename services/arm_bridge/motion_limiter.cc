@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace msact {
+namespace msact::arm_bridge {
 
 MotionLimiter::MotionLimiter(const RobotConfig* robot, const MotionLimits& limits)
     : robot_(robot), limits_(limits) {
@@ -60,4 +60,4 @@ bool ParseHoldMode(const std::string& text, HoldMode* mode) {
   return true;
 }
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

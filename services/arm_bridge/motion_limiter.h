@@ -6,7 +6,7 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 using JointVector = std::array<double, aloha::kNumJoints>;  ///< [rad; grippers 0..1]
 
@@ -77,4 +77,4 @@ class CommandWatchdog {
   int64_t last_utime_ = 0;
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -9,6 +9,7 @@
 
 int main(int argc, char** argv) {
   using namespace msact;
+  using namespace msact::recorder;
   CLI::App app("msact-dataset: info, verify and stats of a directory of episodes");
   app.require_subcommand(1);
   std::string dir;

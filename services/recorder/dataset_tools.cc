@@ -12,7 +12,7 @@
 #include "services/common/episode_files.h"
 #include "services/recorder/repair.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 const char* StorageName(ImageStorage storage) {
@@ -370,4 +370,4 @@ std::vector<VerifyIssue> ActLoaderWarnings(const std::string& dir,
   return warnings;
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -7,7 +7,7 @@
 #include "services/common/episode_io.h"
 #include "services/recorder/quality_report.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// What `msact-dataset info` shows of one episode file.
 struct EpisodeSummary {
@@ -74,4 +74,4 @@ std::string FormatDatasetStatistics(const DatasetStatistics& stats);
 /// The statistics as JSON: {"episodes", "ticks", "qpos_mean", "qpos_std", ...}.
 std::string DatasetStatisticsJson(const DatasetStatistics& stats);
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -14,7 +14,7 @@
 #include "services/common/seq_tracker.h"
 #include "services/recorder/recorder_service.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 std::unique_ptr<lcm::LogFile> OpenLog(const std::string& path) {
@@ -166,4 +166,4 @@ LogImportSummary ImportLog(const LogImportConfig& import_config) {
   return summary;
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -6,7 +6,7 @@
 
 #include "services/recorder/recorder.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// What `msact-recorder import` does with one lcm-logger log.
 struct LogImportConfig {
@@ -41,4 +41,4 @@ struct LogImportSummary {
 /// write failure ends the import and is reported in the last EpisodeResult.
 LogImportSummary ImportLog(const LogImportConfig& config);
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -19,7 +19,7 @@
 #include "services/recorder/replay.h"
 #include "services/recorder/terminal_session.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 constexpr const char* kServiceName = "msact-recorder";
@@ -118,10 +118,11 @@ void LogResults(Recorder* recorder) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder
 
 int main(int argc, char** argv) {
   using namespace msact;
+  using namespace msact::recorder;
   // An episode file whose writes failed (full disk) must not be "closed" by HDF5's exit
   // handler: that flushes stale metadata into the partial file and can crash in H5D_close.
   // Finished episodes are closed explicitly.

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <sstream>
 
-namespace msact {
+namespace msact::recorder {
 
 void QualityMeter::Stat::Add(double value) {
   max = count == 0 ? value : std::max(max, value);
@@ -134,4 +134,4 @@ QualityReport QualityFromEpisode(const EpisodeReader& reader) {
   return meter.report();
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -8,7 +8,7 @@
 
 #include "services/common/episode_io.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// ACT re-collects episodes whose mean control rate is below this (record_episodes.py).
 inline constexpr double kMinEpisodeRateHz = 42.0;
@@ -74,4 +74,4 @@ class QualityMeter {
 /// latencies are not stored per tick and stay empty). @throws EpisodeFormatError.
 QualityReport QualityFromEpisode(const EpisodeReader& reader);
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -9,7 +9,7 @@
 #include "services/common/channels.h"
 #include "services/common/episode_files.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 constexpr long long kDiskFullBytes = 16LL << 20;
@@ -347,4 +347,4 @@ int64_t DurationTicks(double duration_s, int64_t tick_period_us) {
   return std::max<int64_t>(1, std::llround(duration_s * 1e6 / tick_period_us));
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

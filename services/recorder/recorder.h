@@ -13,7 +13,7 @@
 #include "services/recorder/quality_report.h"
 #include "services/recorder/tick_assembler.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// What the recorder writes and how it aligns ticks. Filled by main from flags.
 struct RecorderConfig {
@@ -128,4 +128,4 @@ bool ApplyControl(const recorder_control_t& control, Recorder* recorder, std::st
 /// [ticks] in `duration_s` at `tick_period_us` (rounded, at least 1); 0 for duration_s <= 0.
 int64_t DurationTicks(double duration_s, int64_t tick_period_us);
 
-}  // namespace msact
+}  // namespace msact::recorder

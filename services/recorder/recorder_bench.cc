@@ -12,7 +12,7 @@
 #include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 constexpr int kDistinctFrames = 8;
@@ -205,4 +205,4 @@ std::string FormatBenchResult(const RecorderBenchConfig& config,
   return out.str();
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

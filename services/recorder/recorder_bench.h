@@ -7,7 +7,7 @@
 #include "services/common/clock.h"
 #include "services/common/episode_io.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// One sustained-recording benchmark run.
 struct RecorderBenchConfig {
@@ -48,4 +48,4 @@ RecorderBenchResult RunRecorderBench(const RecorderBenchConfig& config, Clock* c
 /// One line per figure.
 std::string FormatBenchResult(const RecorderBenchConfig& config, const RecorderBenchResult& result);
 
-}  // namespace msact
+}  // namespace msact::recorder

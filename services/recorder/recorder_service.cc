@@ -5,7 +5,7 @@
 #include "services/common/channels.h"
 #include "services/common/robot_spec.h"
 
-namespace msact {
+namespace msact::recorder {
 
 RecorderService::RecorderService(LcmNode* node, Recorder* recorder)
     : node_(node), recorder_(recorder) {
@@ -80,4 +80,4 @@ void RecorderService::UpdateHeartbeat() {
   node_->SetMetric("rejected_messages", static_cast<double>(recorder_->rejected_messages()));
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -7,7 +7,7 @@
 #include "services/common/lcm_node.h"
 #include "services/recorder/recorder.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// Connects a Recorder to LCM: subscribes to ALOHA_STATE, ALOHA_COMMAND, ALOHA_LEADER_STATE,
 /// the configured CAMERA_* channels and RECORDER_CONTROL, and publishes RECORDER_STATUS at
@@ -39,4 +39,4 @@ class RecorderService {
   recorder_status_t last_status_{};
 };
 
-}  // namespace msact
+}  // namespace msact::recorder

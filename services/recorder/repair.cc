@@ -9,7 +9,7 @@
 #include "services/common/hdf5_handle.h"
 #include "services/recorder/quality_report.h"
 
-namespace msact {
+namespace msact::recorder {
 
 namespace fs = std::filesystem;
 
@@ -195,4 +195,4 @@ int64_t FlushedTicks(const std::string& partial_path) {
   }
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace msact {
+namespace msact::recorder {
 
 /// Thrown when a partial episode cannot be repaired (unreadable, no complete tick, or the
 /// output cannot be written). The partial file is left untouched.
@@ -44,4 +44,4 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
 /// The number of ticks a `.partial` file's last flush recorded; 0 when it cannot be read.
 int64_t FlushedTicks(const std::string& partial_path);
 
-}  // namespace msact
+}  // namespace msact::recorder

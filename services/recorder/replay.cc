@@ -7,7 +7,7 @@
 #include "services/common/shutdown.h"
 #include "services/recorder/recorder_service.h"
 
-namespace msact {
+namespace msact::recorder {
 
 struct EpisodeReplayer::Impl {
   ReplayConfig config;
@@ -122,4 +122,4 @@ int64_t EpisodeReplayer::Run() {
   return published;
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

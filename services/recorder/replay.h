@@ -6,7 +6,7 @@
 #include "services/common/clock.h"
 #include "services/common/lcm_node.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// What `msact-recorder replay` publishes.
 struct ReplayConfig {
@@ -45,4 +45,4 @@ class EpisodeReplayer {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace msact
+}  // namespace msact::recorder

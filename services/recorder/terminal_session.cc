@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
-namespace msact {
+namespace msact::recorder {
 
 bool TtyKeySource::StdinIsTerminal() { return ::isatty(STDIN_FILENO) == 1; }
 
@@ -151,4 +151,4 @@ bool TerminalSession::Step(std::optional<char> key) {
   return phase_ != Phase::kDone;
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

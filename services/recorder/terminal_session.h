@@ -10,7 +10,7 @@
 #include "services/common/clock.h"
 #include "services/recorder/recorder.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// Single key presses from the operator.
 class KeySource {
@@ -87,4 +87,4 @@ class TerminalSession {
   bool failed_ = false;
 };
 
-}  // namespace msact
+}  // namespace msact::recorder

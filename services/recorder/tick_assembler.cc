@@ -5,7 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 constexpr size_t kMaxCommandHistory = 16;
@@ -255,4 +255,4 @@ void TickAssembler::ChooseAction(const PendingState& state, AssembledTick* tick)
   previous_action_ = tick->action;
 }
 
-}  // namespace msact
+}  // namespace msact::recorder

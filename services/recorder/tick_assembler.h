@@ -12,7 +12,7 @@
 #include "msact/image_t.hpp"
 #include "services/common/image_codec.h"
 
-namespace msact {
+namespace msact::recorder {
 
 /// Alignment rules of the recorder: which frames and which command make up one tick.
 struct TickAlignmentConfig {
@@ -171,4 +171,4 @@ class TickAssembler {
   Image converted_;
 };
 
-}  // namespace msact
+}  // namespace msact::recorder

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr int kGripper = static_cast<int>(aloha::ArmJoint::kGripper);
@@ -123,4 +123,4 @@ TEST_F(ArmCodecTest, EffortIsNewtonMetresForJointsAndMilliampsForTheGripper) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

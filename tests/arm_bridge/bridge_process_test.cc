@@ -16,7 +16,7 @@
 
 extern char** environ;
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 // On a loaded test machine the emulator and the pty's kernel worker may wait for a CPU.
@@ -170,4 +170,4 @@ TEST_F(BridgeProcessTest, AMalformedWatchdogFlagIsAFlagErrorNotAnAbort) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

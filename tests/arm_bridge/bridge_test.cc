@@ -8,7 +8,7 @@
 
 #include "tests/arm_bridge/emulated_rig_fixture.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 using aloha::ArmJoint;
@@ -502,4 +502,4 @@ TEST_F(PassiveTest, PublishesStateWithoutTouchingTorqueOrGoals) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 action_chunk_t Chunk(int64_t observation_seq, int steps, double value) {
@@ -68,4 +68,4 @@ TEST(ChunkExecutorTest, RejectsMalformedChunksAndPrunesFinishedOnes) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -9,7 +9,7 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 arm_command_t Command() {
@@ -93,4 +93,4 @@ TEST(CommandKeyTest, LoadFileWarnsWhenOthersCanRead) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -4,7 +4,7 @@
 
 #include <limits>
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr int64_t kNow = 1'700'000'000'000'000;  // [us]
@@ -142,4 +142,4 @@ TEST(CommandFilterOptionsTest, AKeyNeedsAFreshnessWindow) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -5,7 +5,7 @@
 
 #include "tests/arm_bridge/emulated_rig_fixture.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 constexpr int kGripper = static_cast<int>(aloha::ArmJoint::kGripper);
@@ -155,4 +155,4 @@ TEST_F(DynamixelArmTest, AShadowThatDisagreesIsAFault) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -11,6 +11,9 @@ namespace msact::dxl {
 namespace {
 
 namespace a = address;
+using arm_bridge::ArmBridgeConfig;
+using arm_bridge::ArmRole;
+using arm_bridge::EmulatedArmServos;
 
 // One emulated follower arm (9 servos, shadows 3 and 5) behind a pty, at 1 Mbps wire timing,
 // talked to through the same SerialPort and DynamixelBus the bridge uses with a U2D2.

@@ -4,7 +4,7 @@
 
 #include "services/arm_bridge/arm_rig.h"
 
-namespace msact {
+namespace msact::arm_bridge {
 
 /// Emulated ALOHA arms behind ptys and the ArmRig that opens them, as `--bus emulated` wires
 /// them. Bus timeouts get a generous margin and retries: on a loaded test machine the emulator
@@ -37,4 +37,4 @@ struct EmulatedRigFixture {
   std::unique_ptr<ArmRig> rig;
 };
 
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-namespace msact {
+namespace msact::arm_bridge {
 namespace {
 
 class MotionLimiterTest : public ::testing::Test {
@@ -83,4 +83,4 @@ TEST(HoldModeTest, Parses) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::arm_bridge

@@ -13,7 +13,7 @@
 #include "tests/common/test_support.h"
 #include "tests/recorder/test_traffic.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -215,4 +215,4 @@ TEST_F(DatasetToolsTest, StatsAreActsNormalisationStatistics) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

@@ -11,7 +11,7 @@
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -186,4 +186,4 @@ TEST_F(LogImportTest, MissingLogIsAClearError) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 TEST(QualityReportTest, RateGapsDropsAndLatencies) {
@@ -43,4 +43,4 @@ TEST(QualityReportTest, FiftyHertzIsOk) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

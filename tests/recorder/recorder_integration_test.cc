@@ -23,7 +23,7 @@
 #include "services/recorder/repair.h"
 #include "tests/recorder/test_traffic.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -490,4 +490,4 @@ TEST_F(RecorderIntegrationTest, ImportOfAnLcmLoggerLogEqualsTheLiveRecording) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

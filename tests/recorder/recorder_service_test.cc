@@ -8,7 +8,7 @@
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -93,4 +93,4 @@ TEST_F(RecorderServiceTest, ControlMessagesDriveEpisodesAndStatusIsPublished) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

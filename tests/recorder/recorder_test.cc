@@ -10,7 +10,7 @@
 #include "tests/common/act_layout.h"
 #include "tests/recorder/test_traffic.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -308,4 +308,4 @@ TEST_F(RecorderTest, ControlMessagesStartStopAndDiscard) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

@@ -14,7 +14,7 @@
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -160,4 +160,4 @@ TEST_F(RepairTest, RepairLeavesNoStagingFileBehind) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

@@ -11,7 +11,7 @@
 #include "tests/common/test_support.h"
 #include "tests/recorder/test_traffic.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -166,4 +166,4 @@ TEST_F(ReplayTest, AlohaColourFramesAreSentInStandardColours) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

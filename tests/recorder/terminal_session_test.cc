@@ -10,7 +10,7 @@
 #include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
@@ -103,4 +103,4 @@ TEST_F(TerminalSessionTest, KeysStopEarlyRedoDeleteAndQuit) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder

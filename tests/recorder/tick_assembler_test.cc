@@ -4,7 +4,7 @@
 
 #include "tests/recorder/test_traffic.h"
 
-namespace msact {
+namespace msact::recorder {
 namespace {
 
 using namespace test_traffic;
@@ -295,4 +295,4 @@ TEST_F(TickAssemblerTest, FramesOfAnotherSizeAreRejectedWhicheverArrivesFirst) {
 }
 
 }  // namespace
-}  // namespace msact
+}  // namespace msact::recorder
