@@ -32,7 +32,9 @@ const std::array<std::string, 4>& CameraNames() {
 
 namespace {
 
-double Normalize(double value, double close, double open) { return (value - close) / (open - close); }
+double Normalize(double value, double close, double open) {
+  return (value - close) / (open - close);
+}
 
 using nlohmann::json;
 
@@ -65,7 +67,8 @@ RobotConfig RobotConfig::OriginalAloha() {
   RobotConfig config;
   config.name = "aloha_original";
   // ViperX 300 6DOF joint ranges of ACT's MuJoCo model [rad]; grippers 0..1.
-  const std::array<double, 7> lower = {-3.14158, -1.85005, -1.76278, -3.14158, -1.8675, -3.14158, 0.0};
+  const std::array<double, 7> lower = {-3.14158, -1.85005, -1.76278, -3.14158,
+                                       -1.8675,  -3.14158, 0.0};
   const std::array<double, 7> upper = {3.14158, 1.25664, 1.6057, 3.14158, 2.23402, 3.14158, 1.0};
   const std::array<double, 7> start = {0.0, -0.96, 1.16, 0.0, -0.3, 0.0, 1.0};
   for (int i = 0; i < aloha::kNumJoints; ++i) {
@@ -73,10 +76,14 @@ RobotConfig RobotConfig::OriginalAloha() {
     config.upper_limit[i] = upper[i % 7];
     config.start_pose[i] = start[i % 7];
   }
-  config.gripper = {/*leader_joint_open_rad=*/-0.8,      /*leader_joint_close_rad=*/-1.65,
-                    /*follower_joint_open_rad=*/1.4910,  /*follower_joint_close_rad=*/-0.6213,
-                    /*leader_position_open_m=*/0.02417,  /*leader_position_close_m=*/0.01244,
-                    /*follower_position_open_m=*/0.05800, /*follower_position_close_m=*/0.01844};
+  config.gripper = {/*leader_joint_open_rad=*/-0.8,
+                    /*leader_joint_close_rad=*/-1.65,
+                    /*follower_joint_open_rad=*/1.4910,
+                    /*follower_joint_close_rad=*/-0.6213,
+                    /*leader_position_open_m=*/0.02417,
+                    /*leader_position_close_m=*/0.01244,
+                    /*follower_position_open_m=*/0.05800,
+                    /*follower_position_close_m=*/0.01844};
   return config;
 }
 
@@ -110,7 +117,8 @@ RobotConfig RobotConfig::FromJson(const std::string& json_text, const std::strin
       throw ConfigError(origin + ": lower_limit must be below upper_limit for " +
                         aloha::JointNames()[i]);
     }
-    if (config.start_pose[i] < config.lower_limit[i] || config.start_pose[i] > config.upper_limit[i]) {
+    if (config.start_pose[i] < config.lower_limit[i] ||
+        config.start_pose[i] > config.upper_limit[i]) {
       throw ConfigError(origin + ": start_pose outside the limits for " + aloha::JointNames()[i]);
     }
   }
@@ -127,6 +135,13 @@ RobotConfig RobotConfig::FromJson(const std::string& json_text, const std::strin
   c.leader_position_close_m = Number(g, "leader_position_close_m", origin);
   c.follower_position_open_m = Number(g, "follower_position_open_m", origin);
   c.follower_position_close_m = Number(g, "follower_position_close_m", origin);
+  if (g.contains("follower_servo_torque_constant_nm_per_a")) {
+    c.follower_servo_torque_constant_nm_per_a =
+        Number(g, "follower_servo_torque_constant_nm_per_a", origin);
+    if (!(c.follower_servo_torque_constant_nm_per_a > 0)) {
+      throw ConfigError(origin + ": follower_servo_torque_constant_nm_per_a must be positive");
+    }
+  }
   const std::pair<double, double> ranges[] = {
       {c.leader_joint_open_rad, c.leader_joint_close_rad},
       {c.follower_joint_open_rad, c.follower_joint_close_rad},
@@ -156,7 +171,9 @@ std::string RobotConfig::ToJson() const {
                  {"leader_position_open_m", gripper.leader_position_open_m},
                  {"leader_position_close_m", gripper.leader_position_close_m},
                  {"follower_position_open_m", gripper.follower_position_open_m},
-                 {"follower_position_close_m", gripper.follower_position_close_m}}}};
+                 {"follower_position_close_m", gripper.follower_position_close_m},
+                 {"follower_servo_torque_constant_nm_per_a",
+                  gripper.follower_servo_torque_constant_nm_per_a}}}};
   return root.dump(2);
 }
 
@@ -185,6 +202,13 @@ double RobotConfig::FollowerJointFromNormalized(double normalized) const {
 double RobotConfig::FollowerPositionFromNormalized(double normalized) const {
   return gripper.follower_position_close_m +
          normalized * (gripper.follower_position_open_m - gripper.follower_position_close_m);
+}
+
+double RobotConfig::FollowerGripperCurrentMa(double finger_force_n) const {
+  const double metres_per_rad =
+      std::abs((gripper.follower_position_open_m - gripper.follower_position_close_m) /
+               (gripper.follower_joint_open_rad - gripper.follower_joint_close_rad));
+  return finger_force_n * metres_per_rad / gripper.follower_servo_torque_constant_nm_per_a * 1000.0;
 }
 
 }  // namespace msact

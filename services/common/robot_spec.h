@@ -67,6 +67,9 @@ struct GripperCalibration {
   double leader_position_close_m = 0;
   double follower_position_open_m = 0;  ///< follower finger position when open [m]
   double follower_position_close_m = 0;
+  /// [N m / A] torque constant of the follower's gripper servo: stall torque over stall current
+  /// at 12 V (XM430-W350: 4.1 / 2.3). The sim reports its finger force as this servo's current.
+  double follower_servo_torque_constant_nm_per_a = 4.1 / 2.3;
 };
 
 /// A robot configuration file (JSON): joint limits, gripper calibration and start pose of one
@@ -99,6 +102,11 @@ struct RobotConfig {
   double NormalizeFollowerJoint(double joint_rad) const;
   double NormalizeLeaderJoint(double joint_rad) const;
   double FollowerJointFromNormalized(double normalized) const;
+  /// [mA] the current the follower's gripper servo draws to exert `finger_force_n` [N] at the
+  /// fingers: the torque through the linkage, whose ratio (finger travel per servo angle) the
+  /// calibration gives, over the servo's torque constant. arm_state_t reports gripper effort in
+  /// mA, as the real servo measures it; this is how the sim fills it.
+  double FollowerGripperCurrentMa(double finger_force_n) const;
   double FollowerPositionFromNormalized(double normalized) const;
 };
 

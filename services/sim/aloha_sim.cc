@@ -229,7 +229,7 @@ ArmState AlohaSim::State() const {
     const int gripper = base + static_cast<int>(aloha::ArmJoint::kGripper);
     state.position[gripper] = robot_.NormalizeFollowerPosition(d->qpos[arm.finger_qpos]);
     state.velocity[gripper] = d->qvel[arm.finger_dof] / gripper_range_m;
-    state.effort[gripper] = d->actuator_force[arm.finger_actuator];
+    state.effort[gripper] = robot_.FollowerGripperCurrentMa(d->actuator_force[arm.finger_actuator]);
   }
   return state;
 }

@@ -46,8 +46,9 @@ MjModelPtr LoadModelFile(const std::string& path);
 MjModelPtr LoadModelXml(const std::string& xml);
 
 /// The 14-joint state in ACT's layout: arm joints [rad], [rad/s], actuator force [N m];
-/// grippers normalised finger position 0 (closed) .. 1 (open), its rate [1/s], and finger
-/// actuator force [N].
+/// grippers normalised finger position 0 (closed) .. 1 (open), its rate [1/s], and the current
+/// [mA] the real gripper servo would draw for the finger actuator's force, as arm_state_t says
+/// (RobotConfig::FollowerGripperCurrentMa).
 struct ArmState {
   std::array<double, aloha::kNumJoints> position{};
   std::array<double, aloha::kNumJoints> velocity{};

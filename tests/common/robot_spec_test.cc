@@ -39,9 +39,25 @@ TEST(RobotSpecTest, CalibrationsDifferAndNormaliseToUnitRange) {
     EXPECT_DOUBLE_EQ(c->NormalizeFollowerPosition(g.follower_position_close_m), 0.0);
     EXPECT_DOUBLE_EQ(c->NormalizeLeaderJoint(g.leader_joint_open_rad), 1.0);
     EXPECT_NEAR(c->FollowerJointFromNormalized(c->NormalizeFollowerJoint(0.3)), 0.3, 1e-12);
-    EXPECT_NEAR(c->NormalizeFollowerPosition(c->FollowerPositionFromNormalized(0.25)), 0.25,
-                1e-12);
+    EXPECT_NEAR(c->NormalizeFollowerPosition(c->FollowerPositionFromNormalized(0.25)), 0.25, 1e-12);
   }
+}
+
+// arm_state_t's gripper effort is in mA: a finger force becomes the servo current that exerts it.
+TEST(RobotSpecTest, FingerForceBecomesTheGripperServosCurrent) {
+  const RobotConfig robot = RobotConfig::OriginalAloha();
+  // (0.05800 - 0.01844) m over (1.4910 + 0.6213) rad through an XM430-W350 (4.1 N m / 2.3 A).
+  const double expected_ma_per_n = (0.05800 - 0.01844) / (1.4910 + 0.6213) / (4.1 / 2.3) * 1000;
+  EXPECT_NEAR(robot.FollowerGripperCurrentMa(1.0), expected_ma_per_n, 1e-9);
+  EXPECT_NEAR(expected_ma_per_n, 10.5, 0.1);
+  EXPECT_NEAR(robot.FollowerGripperCurrentMa(-20.0), -20 * expected_ma_per_n, 1e-9);
+  // A rig with another servo says so in its file, and the file round-trips it.
+  RobotConfig other = robot;
+  other.gripper.follower_servo_torque_constant_nm_per_a = 2.0;
+  const RobotConfig again = RobotConfig::FromJson(other.ToJson(), "round trip");
+  EXPECT_DOUBLE_EQ(again.gripper.follower_servo_torque_constant_nm_per_a, 2.0);
+  other.gripper.follower_servo_torque_constant_nm_per_a = 0;
+  EXPECT_THROW(RobotConfig::FromJson(other.ToJson(), "zero"), ConfigError);
 }
 
 TEST(RobotSpecTest, ClampsToJointLimits) {

@@ -48,10 +48,39 @@ TEST(AlohaSimTest, OwnScenesHaveTheAlohaLayout) {
   EXPECT_EQ(mocap.model()->nmocap, 2);
 }
 
+// arm_state_t says grippers' effort is in mA: the sim reports the servo current for the finger
+// actuator's force, not the force.
+TEST(AlohaSimTest, GripperEffortIsTheServoCurrentOfTheFingerForce) {
+  const RobotConfig robot = RobotConfig::OriginalAloha();
+  AlohaSim sim({}, TaskId::kTransferCube, robot);
+  std::array<double, aloha::kNumJoints> command{};
+  const ArmState start = sim.State();
+  std::copy(start.position.begin(), start.position.end(), command.begin());
+  command[static_cast<int>(aloha::ArmJoint::kGripper)] = 0.0;  // close the left gripper
+  for (int tick = 0; tick < 5; ++tick) {
+    sim.SetCommand(command.data());
+    sim.Step();
+  }
+  const ArmState state = sim.State();
+  const mjModel* m = sim.model();
+  const int finger_joint = mj_name2id(m, mjOBJ_JOINT, "vx300s_left/left_finger");
+  ASSERT_GE(finger_joint, 0);
+  int left_finger = -1;
+  for (int a = 0; a < m->nu; ++a) {
+    if (m->actuator_trnid[2 * a] == finger_joint) left_finger = a;
+  }
+  ASSERT_GE(left_finger, 0);
+  const double force_n = sim.data()->actuator_force[left_finger];
+  EXPECT_GT(std::abs(force_n), 1e-3) << "the closing finger pushes";
+  EXPECT_NEAR(state.effort[static_cast<int>(aloha::ArmJoint::kGripper)],
+              robot.FollowerGripperCurrentMa(force_n), 1e-9);
+}
+
 TEST(AlohaSimTest, OriginalActScenesLoadUnchanged) {
   if (!std::filesystem::exists(kReference)) {
     const char* required = std::getenv("MSACT_REQUIRE_ALOHA_REFERENCE");
-    if (required != nullptr && *required != '\0') FAIL() << "no ACT reference scene at " << kReference;
+    if (required != nullptr && *required != '\0')
+      FAIL() << "no ACT reference scene at " << kReference;
     GTEST_SKIP() << "no " << kReference;
   }
   const RobotConfig robot = RobotConfig::OriginalAloha();
