@@ -175,6 +175,11 @@ class EpisodeReader {
   void ReadFrame(const std::string& camera, int64_t tick, Image* out) const;
   /// The stored bytes of a frame: JPEG when layout().storage is kJpeg, else raw RGB8.
   std::vector<uint8_t> ReadStoredFrame(const std::string& camera, int64_t tick) const;
+  /// The frame as a JPEG in standard colours, as a camera sends it: the stored bytes when they
+  /// are one, else the frame decoded and encoded at `quality` with `codec` (the caller's).
+  /// @throws EpisodeFormatError, ImageCodecError.
+  std::vector<uint8_t> ReadFrameAsStandardJpeg(const std::string& camera, int64_t tick,
+                                               int quality, ImageCodec* codec) const;
 
  private:
   struct Impl;

@@ -338,4 +338,15 @@ void EpisodeReader::ReadFrame(const std::string& camera, int64_t tick, Image* ou
   }
 }
 
+std::vector<uint8_t> EpisodeReader::ReadFrameAsStandardJpeg(const std::string& camera, int64_t tick,
+                                                            int quality, ImageCodec* codec) const {
+  const EpisodeLayout& layout = impl_->layout;
+  if (layout.storage == ImageStorage::kJpeg && layout.jpeg_colour == JpegColour::kStandard) {
+    return ReadStoredFrame(camera, tick);
+  }
+  Image rgb;
+  ReadFrame(camera, tick, &rgb);
+  return codec->EncodeJpeg(ImageView::Of(rgb), quality);
+}
+
 }  // namespace msact

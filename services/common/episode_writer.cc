@@ -320,8 +320,10 @@ void EpisodeWriter::Append(const EpisodeTick& tick) {
         size_t jpeg_size = frame.size;
         // ALOHA's convention: the RGB bytes are encoded as if they were BGR (see JpegColour).
         const bool aloha = layout.jpeg_colour == JpegColour::kAloha;
+        // A camera's JPEG is in standard colours: ALOHA's layout re-encodes it.
+        const bool reencode = frame.is_jpeg && aloha && !frame.in_layout_colour;
         const uint8_t* rgb = frame.data;
-        if (frame.is_jpeg && aloha && !frame.in_layout_colour) {
+        if (reencode) {
           impl.codec.DecodeJpeg(frame.data, frame.size, PixelFormat::kRgb8, &impl.transcode_buffer);
           if (impl.transcode_buffer.width != layout.image_width ||
               impl.transcode_buffer.height != layout.image_height) {
@@ -331,7 +333,7 @@ void EpisodeWriter::Append(const EpisodeTick& tick) {
         } else if (!frame.is_jpeg && frame.size != raw_size) {
           throw std::invalid_argument("EpisodeWriter: raw frame of " + camera + " wrong size");
         }
-        if (!frame.is_jpeg || (aloha && !frame.in_layout_colour)) {
+        if (!frame.is_jpeg || reencode) {
           ImageView view{layout.image_width, layout.image_height,
                          aloha ? PixelFormat::kBgr8 : PixelFormat::kRgb8, layout.image_width * 3,
                          rgb};

@@ -43,7 +43,8 @@ int64_t EpisodeReplayer::Run() {
     for (int64_t t = 0; t < ticks; ++t) utime.push_back(t * aloha::kControlPeriodUs);
   }
   std::vector<std::vector<int64_t>> image_utime;
-  for (const auto& camera : layout.camera_names) image_utime.push_back(reader.ReadImageUtime(camera));
+  for (const auto& camera : layout.camera_names)
+    image_utime.push_back(reader.ReadImageUtime(camera));
 
   const double speed = config.speed > 0 ? config.speed : 0;
   const int64_t start_ns = clock.MonotonicNs();
@@ -56,7 +57,6 @@ int64_t EpisodeReplayer::Run() {
   };
   const bool jpeg_out = layout.storage == ImageStorage::kJpeg && !config.decode_jpeg;
   // Cameras send JPEG in standard colours: stored ALOHA colours are re-encoded (see JpegColour).
-  const bool reencode = jpeg_out && layout.jpeg_colour == JpegColour::kAloha;
   constexpr int kReencodeQuality = 90;
   ImageCodec codec;
   const std::array<std::string, aloha::kNumJoints>& names = aloha::JointNames();
@@ -75,12 +75,7 @@ int64_t EpisodeReplayer::Run() {
       image.camera_name = camera;
       image.frame_index = t;
       if (jpeg_out) {
-        if (reencode) {
-          reader.ReadFrame(camera, t, &frame);
-          codec.EncodeJpeg(ImageView::Of(frame), kReencodeQuality, &image.data);
-        } else {
-          image.data = reader.ReadStoredFrame(camera, t);
-        }
+        image.data = reader.ReadFrameAsStandardJpeg(camera, t, kReencodeQuality, &codec);
         image.pixel_format = image_t::PIXEL_FORMAT_JPEG;
         image.row_stride = 0;
       } else {

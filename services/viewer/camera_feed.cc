@@ -7,7 +7,7 @@ namespace msact::viewer {
 CameraFeeds::CameraFeeds(const Config& config) : config_(config) {}
 
 void CameraFeeds::OnFrame(const std::string& camera, const image_t& frame, int64_t recv_utime) {
-  if (std::find(config_.cameras.begin(), config_.cameras.end(), camera) == config_.cameras.end()) {
+  if (!Configured(camera)) {
     ++ignored_;
     return;
   }
@@ -51,8 +51,7 @@ void CameraFeeds::OnAttention(const attention_points_t& attention) {
       overlay.future_px.push_back(std::move(step));
     }
     const std::string& camera = attention.camera_names[c];
-    if (std::find(config_.cameras.begin(), config_.cameras.end(), camera) ==
-        config_.cameras.end()) {
+    if (!Configured(camera)) {
       ++ignored_;
       continue;
     }
@@ -60,6 +59,10 @@ void CameraFeeds::OnAttention(const attention_points_t& attention) {
     feed.overlay = std::move(overlay);
     AttachOverlay(&feed);
   }
+}
+
+bool CameraFeeds::Configured(const std::string& camera) const {
+  return std::find(config_.cameras.begin(), config_.cameras.end(), camera) != config_.cameras.end();
 }
 
 void CameraFeeds::AttachOverlay(Feed* feed) const {

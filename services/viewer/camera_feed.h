@@ -77,6 +77,7 @@ class CameraFeeds {
     std::optional<FrameOverlay> overlay;
   };
   void AttachOverlay(Feed* feed) const;
+  bool Configured(const std::string& camera) const;
 
   Config config_;
   std::map<std::string, Feed> feeds_;

@@ -6,10 +6,10 @@
 #include <hdf5.h>
 #include <nlohmann/json.hpp>
 
+#include "services/common/episode_files.h"
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
-#include "services/common/episode_files.h"
 
 namespace msact::viewer {
 namespace {
@@ -159,12 +159,7 @@ std::vector<uint8_t> DatasetBrowser::FrameJpeg(const std::string& name, const st
   }
   try {
     // ALOHA's colours would show red and blue swapped in the browser: those are re-encoded.
-    if (layout.storage == ImageStorage::kJpeg && layout.jpeg_colour == JpegColour::kStandard) {
-      return reader.ReadStoredFrame(camera, tick);
-    }
-    Image rgb;
-    reader.ReadFrame(camera, tick, &rgb);
-    return codec_->EncodeJpeg(ImageView::Of(rgb), kBrowseJpegQuality);
+    return reader.ReadFrameAsStandardJpeg(camera, tick, kBrowseJpegQuality, codec_.get());
   } catch (const std::exception& error) {
     throw BrowseError(422,
                       name + " " + camera + " tick " + std::to_string(tick) + ": " + error.what());

@@ -81,8 +81,12 @@ std::vector<ServiceHealth> HealthBoard::Services(int64_t now_utime) const {
 }
 
 std::vector<Banner> HealthBoard::Banners(int64_t now_utime) const {
+  return ServiceBanners(Services(now_utime));
+}
+
+std::vector<Banner> ServiceBanners(const std::vector<ServiceHealth>& services) {
   std::vector<Banner> out;
-  for (const ServiceHealth& s : Services(now_utime)) {
+  for (const ServiceHealth& s : services) {
     const std::string who = s.service + " on " + s.host;
     if (s.silent) {
       out.push_back({"error", who + " is silent: no heartbeat for " +

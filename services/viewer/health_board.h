@@ -66,6 +66,9 @@ class HealthBoard {
   std::optional<policy_status_t> policy_status_;
 };
 
+/// The banners of these rows: silent services and services in ERROR or DEGRADED.
+std::vector<Banner> ServiceBanners(const std::vector<ServiceHealth>& services);
+
 /// The arm side's total of rejected commands in a heartbeat — the metrics `rejected_*` plus the
 /// ALOHA_COMMAND messages its node found invalid — or nullopt for a service that is not the arm
 /// side (the arm side reports a `holding` metric: msact-sim and msact-arm-bridge).

@@ -34,6 +34,28 @@ json CameraJson(const CameraSummary& c) {
   return out;
 }
 
+// What is wrong, from the pieces a snapshot computes anyway: stale cameras, arms holding or
+// faulted, silent or failing services, recorder errors.
+std::vector<Banner> BannersOf(const std::vector<CameraSummary>& cameras, const JointPlot& plot,
+                              const std::vector<ServiceHealth>& services,
+                              const RecordingView& recording) {
+  std::vector<Banner> out;
+  for (const CameraSummary& c : cameras) {
+    if (!c.stale) continue;
+    out.push_back({"error", c.frames == 0
+                                ? "camera " + c.name + " has sent no frame"
+                                : "camera " + c.name + " is stale: no frame for " +
+                                      std::to_string(static_cast<int>(c.age_ms)) + " ms"});
+  }
+  if (plot.holding_now) {
+    out.push_back({"error", "arms are holding" +
+                                (plot.status_detail.empty() ? "" : ": " + plot.status_detail)});
+  }
+  for (Banner& banner : ServiceBanners(services)) out.push_back(std::move(banner));
+  if (!recording.error.empty()) out.push_back({"error", "recorder: " + recording.error});
+  return out;
+}
+
 }  // namespace
 
 LiveView::LiveView(const Config& config)
@@ -50,28 +72,14 @@ void LiveView::OnTaskStatus(const sim_task_status_t& status, int64_t recv_utime)
 }
 
 std::vector<Banner> LiveView::Banners(int64_t now_utime) const {
-  std::vector<Banner> out;
-  for (const CameraSummary& c : cameras_.Summaries(now_utime)) {
-    if (!c.stale) continue;
-    out.push_back({"error", c.frames == 0
-                                ? "camera " + c.name + " has sent no frame"
-                                : "camera " + c.name + " is stale: no frame for " +
-                                      std::to_string(static_cast<int>(c.age_ms)) + " ms"});
-  }
-  const JointPlot plot = joints_.Plot(now_utime);
-  if (plot.holding_now) {
-    out.push_back({"error", "arms are holding" +
-                                (plot.status_detail.empty() ? "" : ": " + plot.status_detail)});
-  }
-  for (Banner& banner : health_.Banners(now_utime)) out.push_back(std::move(banner));
-  const RecordingView recording = recording_.View(now_utime);
-  if (!recording.error.empty()) out.push_back({"error", "recorder: " + recording.error});
-  return out;
+  return BannersOf(cameras_.Summaries(now_utime), joints_.Plot(now_utime),
+                   health_.Services(now_utime), recording_.View(now_utime));
 }
 
 json LiveView::Snapshot(int64_t now_utime) const {
+  const std::vector<CameraSummary> summaries = cameras_.Summaries(now_utime);
   json cameras = json::array();
-  for (const CameraSummary& c : cameras_.Summaries(now_utime)) cameras.push_back(CameraJson(c));
+  for (const CameraSummary& c : summaries) cameras.push_back(CameraJson(c));
 
   const JointPlot plot = joints_.Plot(now_utime);
   json joints = {{"names", plot.joint_names},         {"window_s", plot.window_s},
@@ -80,8 +88,9 @@ json LiveView::Snapshot(int64_t now_utime) const {
                  {"rejected_t_s", plot.rejected_t_s}, {"rejected_counts", plot.rejected_counts},
                  {"holding_now", plot.holding_now}};
 
+  const std::vector<ServiceHealth> rows = health_.Services(now_utime);
   json services = json::array();
-  for (const ServiceHealth& s : health_.Services(now_utime)) {
+  for (const ServiceHealth& s : rows) {
     json metrics = json::object();
     for (const auto& [name, value] : s.metrics) metrics[name] = value;
     services.push_back({{"service", s.service},
@@ -146,7 +155,7 @@ json LiveView::Snapshot(int64_t now_utime) const {
                    {"task", r.task}};
 
   json banners = json::array();
-  for (const Banner& b : Banners(now_utime))
+  for (const Banner& b : BannersOf(summaries, plot, rows, r))
     banners.push_back({{"level", b.level}, {"text", b.text}});
 
   return {{"now_utime", now_utime},          {"allow_control", config_.allow_control},

@@ -163,17 +163,18 @@ void ViewerService::Subscribe() {
 void ViewerService::Poll(int timeout_ms) {
   node_->HandleFor(timeout_ms);
   std::vector<recorder_control_t> due;
+  int64_t ignored_cameras = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     due = live_.recording().TakeDue(NowUtime());
+    ignored_cameras = live_.cameras().ignored();
   }
   for (recorder_control_t& control : due) {
     control.utime = NowUtime();
     node_->Publish(kRecorderControlChannel, &control);
   }
   node_->SetMetric("http_requests", static_cast<double>(http_requests_.load()));
-  std::lock_guard<std::mutex> lock(mutex_);
-  node_->SetMetric("ignored_cameras", static_cast<double>(live_.cameras().ignored()));
+  node_->SetMetric("ignored_cameras", static_cast<double>(ignored_cameras));
 }
 
 HttpResponse ViewerService::HandleLive(const HttpRequest&) {
