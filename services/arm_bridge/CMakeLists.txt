@@ -1,6 +1,5 @@
 # msact_arm_bridge: Dynamixel Protocol 2.0, the emulated servo chain, the ALOHA arm mapping,
-# safety and command authentication; msact-arm-bridge is the thin main around it.
-find_package(OpenSSL REQUIRED)
+# its 50 Hz loop (the command contract itself is msact_arm_control); msact-arm-bridge is the thin main around it.
 find_package(Threads REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
@@ -15,15 +14,12 @@ add_library(msact_arm_bridge
   arm_config.cc
   dynamixel_arm.cc
   arm_rig.cc
-  command_auth.cc
-  command_filter.cc
-  motion_limiter.cc
   chunk_executor.cc
   bridge.cc
   app.cc
   benchmark.cc)
 target_link_libraries(msact_arm_bridge
-  PUBLIC msact_common OpenSSL::Crypto Threads::Threads
+  PUBLIC msact_common msact_arm_control Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json msact_project_options)
 
 add_executable(msact-arm-bridge main.cc)

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <thread>
 
+#include "services/arm_control/command_auth.h"
 #include "services/common/lcm_node.h"
 #include "services/common/shutdown.h"
 
@@ -69,15 +70,8 @@ int RunBridge(const RunConfig& config) {
   const ArmBridgeConfig arm_config = LoadArmConfig(config.arm_config);
   BridgeOptions options = config.bridge;
   const std::string url = ResolveLcmUrl(config.common.lcm_url);
-  if (!config.auth_key_file.empty()) {
-    std::string warning;
-    options.filter.key = CommandKey::LoadFile(config.auth_key_file, &warning);
-    if (!warning.empty()) spdlog::warn("{}", warning);
-    spdlog::info(
-        "command authentication on: only ALOHA_COMMAND with a valid HMAC-SHA256 moves "
-        "the arms");
-  } else if (url.rfind("udpm", 0) == 0 && url.find("ttl=0") == std::string::npos &&
-             options.mode == BridgeMode::kFollower) {
+  if (!options.gate.filter.key && url.rfind("udpm", 0) == 0 &&
+      url.find("ttl=0") == std::string::npos && options.mode == BridgeMode::kFollower) {
     spdlog::warn(
         "LCM reaches other hosts ({}) and commands are not authenticated: anyone on the "
         "network can move the arms. Use --auth-key-file.",
@@ -131,8 +125,8 @@ int RunBridge(const RunConfig& config) {
   spdlog::info(
       "{} ticks, {} goal writes, {} commands accepted, {} rejected; period error p99 "
       "{:.0f} us",
-      stats.ticks, stats.goal_writes, bridge.filter().accepted(), bridge.filter().rejected_total(),
-      stats.period_error_p99_us);
+      stats.ticks, stats.goal_writes, bridge.gate().filter().accepted(),
+      bridge.gate().filter().rejected_total(), stats.period_error_p99_us);
   return 0;
 }
 
@@ -202,7 +196,7 @@ int RunKeygen(const std::string& path, bool force) {
                   errno == EEXIST ? " (--force overwrites)" : "");
     return 1;
   }
-  const std::string hex = CommandKey::Generate().ToHex() + "\n";
+  const std::string hex = arm_control::CommandKey::Generate().ToHex() + "\n";
   const bool ok = write(fd, hex.data(), hex.size()) == static_cast<ssize_t>(hex.size());
   fchmod(fd, 0600);
   close(fd);
@@ -210,7 +204,7 @@ int RunKeygen(const std::string& path, bool force) {
   std::printf(
       "wrote a %zu-byte command key to %s; give the same file to the commanding "
       "service and to msact-arm-bridge --auth-key-file\n",
-      CommandKey::kGeneratedBytes, path.c_str());
+      arm_control::CommandKey::kGeneratedBytes, path.c_str());
   return 0;
 }
 

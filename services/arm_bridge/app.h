@@ -22,7 +22,6 @@ struct RunConfig {
   std::string arm_config;  ///< config/arm_bridge/*.json; empty: ArmBridgeConfig::Aloha()
   BusKind bus = BusKind::kSerial;
   std::string port_dir;       ///< replace the directory of every configured port with this
-  std::string auth_key_file;  ///< non-empty: commands must carry a valid HMAC
   BridgeOptions bridge;
   ArmRig::Options rig;
   bool emulated_wire_timing = true;

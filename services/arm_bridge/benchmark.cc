@@ -191,8 +191,8 @@ void BenchControlLoop(const BenchConfig& config, const ArmBridgeConfig& arm_conf
       static_cast<long long>(s.ticks), s.bus_cycle_p50_us, s.bus_cycle_p99_us,
       s.command_latency_p50_us, s.command_latency_p99_us, s.command_age_p50_us,
       s.command_age_p99_us, static_cast<long long>(policy.sent()),
-      static_cast<long long>(bridge.filter().accepted()),
-      static_cast<long long>(bridge.filter().rejected_total()),
+      static_cast<long long>(bridge.gate().filter().accepted()),
+      static_cast<long long>(bridge.gate().filter().rejected_total()),
       static_cast<long long>(s.goal_writes));
 }
 

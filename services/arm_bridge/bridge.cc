@@ -83,9 +83,7 @@ ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
       leaders_(leaders),
       node_(node),
       clock_(clock),
-      filter_(options.filter),
-      limiter_(robot, options.limits),
-      watchdog_(options.watchdog_us),
+      gate_(options.gate, robot),
       chunks_(options.chunks) {
   for (DynamixelArm* arm : followers_) {
     if (arm == nullptr) throw BridgeError("the bridge needs both follower arms");
@@ -93,7 +91,7 @@ ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
   if (options_.mode == BridgeMode::kTeleop && (leaders_[0] == nullptr || leaders_[1] == nullptr)) {
     throw BridgeError("teleop needs both leader arms");
   }
-  if (options_.accept_chunks && options_.filter.key) {
+  if (options_.accept_chunks && options_.gate.filter.key) {
     throw BridgeError(
         "POLICY_CHUNK carries no authentication: with a command key, send "
         "ALOHA_COMMAND (signed) instead of chunks");
@@ -176,7 +174,7 @@ void ArmBridge::RecoverArms() {
       ++stats_.recoveries;
       spdlog::info("{} recovered; holding its present pose", arm->name());
       if (arm->role() == ArmRole::kFollower) {
-        limiter_.ResetArm(side, FollowerCommandUnits());
+        gate_.ResetArm(side, FollowerCommandUnits());
       } else if (options_.mode == BridgeMode::kTeleop) {
         // Leaders are moved by hand: one left stiff is reported, not silently fought.
         if (!arm->DisableTorque()) {
@@ -224,13 +222,9 @@ arm_state_t ArmBridge::MakeState(const std::array<DynamixelArm*, aloha::kNumArms
   } else if (followers && !ready_) {
     msg.status = arm_state_t::STATUS_HOLDING;
     msg.status_detail = phase_detail_;
-  } else if (followers && options_.mode == BridgeMode::kFollower && holding_) {
-    msg.status = arm_state_t::STATUS_HOLDING;
-    msg.status_detail =
-        watchdog_.ever_fed()
-            ? "no valid command for " + std::to_string(watchdog_.Age(clock_->NowUtime()) / 1000) +
-                  " ms (watchdog limit " + std::to_string(watchdog_.limit_us() / 1000) + " ms)"
-            : "waiting for the first valid command";
+  } else if (followers && options_.mode == BridgeMode::kFollower) {
+    msg.status = gate_.holding() ? arm_state_t::STATUS_HOLDING : arm_state_t::STATUS_OK;
+    msg.status_detail = gate_.StatusDetail(clock_->NowUtime());
   }
   return msg;
 }
@@ -267,7 +261,7 @@ void ArmBridge::Tick() {
   if (ready_ && options_.mode == BridgeMode::kTeleop) {
     // The followers copy the leaders; the leaders' 7-vector in command units is the action
     // ACT records (arm joints, normalised leader gripper joint).
-    JointVector action = limiter_.last_goal();
+    JointVector action = gate_.last_goal();
     for (aloha::Side side : kSides) {
       const DynamixelArm* leader = leaders_[static_cast<int>(side)];
       if (leader->faulted() || !leader->state().valid) continue;  // that side holds
@@ -284,7 +278,7 @@ void ArmBridge::Tick() {
     command.auth_size = 0;
     // The MAC covers seq, so the bridge stamps seq itself before signing.
     command.seq = teleop_seq_++;
-    if (options_.filter.key) SignCommand(&command, *options_.filter.key);
+    if (options_.gate.filter.key) arm_control::SignCommand(&command, *options_.gate.filter.key);
     WriteFollowers(action);
     node_->PublishAsIs(kCommandChannel, command);
   } else if (ready_ && options_.mode == BridgeMode::kFollower) {
@@ -292,7 +286,7 @@ void ArmBridge::Tick() {
     // came too soon after the previous write, the step of a chunk, or the next step toward a
     // target the limiter slowed (a hold included).
     const std::optional<JointVector> target = FollowerTarget();
-    if (target && (command_pending_ || chunk_is_newest_ || !limiter_.Reached(*target))) {
+    if (target && (command_pending_ || chunk_is_newest_ || !gate_.Reached(*target))) {
       WriteFollowers(*target);
     }
   }
@@ -304,36 +298,27 @@ void ArmBridge::UpdateHold(int64_t seq) {
   const int64_t now = clock_->NowUtime();
   // A chunk is a plan for its whole length: while it covers this tick, it counts as input
   // (ACT executes a chunk open-loop when the policy queries only every K steps).
-  if (chunk_is_newest_ && chunks_.TargetFor(seq)) watchdog_.Feed(now);
-  const bool expired = watchdog_.Expired(now);
-  if (expired == holding_) return;
-  holding_ = expired;
-  if (holding_) {
-    ++stats_.holds;
-    hold_target_ = options_.hold_mode == HoldMode::kCurrentPosition ? FollowerCommandUnits()
-                                                                    : limiter_.last_goal();
-    spdlog::warn(
-        "no valid command for {} ms (limit {} ms): holding the {}", watchdog_.Age(now) / 1000,
-        watchdog_.limit_us() / 1000,
-        options_.hold_mode == HoldMode::kCurrentPosition ? "current position" : "last goal");
+  if (chunk_is_newest_ && chunks_.TargetFor(seq)) gate_.Feed(now);
+  if (!gate_.UpdateHold(now, FollowerCommandUnits())) return;
+  if (gate_.holding()) {
+    spdlog::warn("no valid command for {} ms (limit {} ms): holding the {}",
+                 gate_.watchdog().Age(now) / 1000, gate_.watchdog().limit_us() / 1000,
+                 options_.gate.hold_mode == arm_control::HoldMode::kCurrentPosition
+                     ? "current position"
+                     : "last goal");
   } else {
     spdlog::info("valid commands again: resuming");
-    hold_target_.reset();
   }
   // Operators watch the heartbeat: a hold shows there at once, not at the next 1 Hz beat.
-  node_->SetMetric("holding", holding_ ? 1.0 : 0.0);
+  node_->SetMetric("holding", gate_.holding() ? 1.0 : 0.0);
   ReportServiceState();
   node_->PublishHeartbeat();
 }
 
 std::optional<JointVector> ArmBridge::FollowerTarget() {
   UpdateHold(tick_seq_);
-  if (holding_) {
-    if (!hold_target_) hold_target_ = limiter_.last_goal();
-    return hold_target_;
-  }
-  if (chunk_is_newest_) return chunks_.TargetFor(tick_seq_);
-  return command_target_;
+  if (!gate_.holding() && chunk_is_newest_) return chunks_.TargetFor(tick_seq_);
+  return gate_.Target();
 }
 
 void ArmBridge::WriteFollowers(const JointVector& target) {
@@ -345,7 +330,7 @@ void ArmBridge::WriteFollowers(const JointVector& target) {
           ? 1.0
           : std::clamp((now_ns - last_write_ns_) / (aloha::kControlPeriodUs * 1e3), 0.0, 1.0);
   last_write_ns_ = now_ns;
-  const JointVector goal = limiter_.Limit(target, fraction);
+  const JointVector goal = gate_.Step(target, fraction);
   for (aloha::Side side : kSides) {
     DynamixelArm* arm = followers_[static_cast<int>(side)];
     if (!arm->faulted()) arm->WriteGoal(Slice(goal, side));
@@ -374,21 +359,17 @@ void ArmBridge::OnCommand(const arm_command_t& msg, const ReceiveInfo& info) {
     return;
   }
   const int64_t now = clock_->NowUtime();
-  const std::optional<Rejection> rejection = filter_.Check(msg, now);
+  const std::optional<arm_control::Rejection> rejection = gate_.Offer(msg, now);
   if (rejection) {
     int64_t suppressed = 0;
     if (reject_log_.ShouldLog(now, &suppressed)) {
       spdlog::warn("rejected ALOHA_COMMAND seq {} from '{}': {} ({} more suppressed)", msg.seq,
-                   msg.source, DescribeRejection(*rejection), suppressed);
+                   msg.source, arm_control::DescribeRejection(*rejection), suppressed);
     }
     return;
   }
-  JointVector target{};
-  std::copy_n(msg.position.begin(), aloha::kNumJoints, target.begin());
-  command_target_ = target;
   command_pending_ = true;
   chunk_is_newest_ = false;
-  watchdog_.Feed(now);
   pending_recv_utime_ = info.recv_utime > 0 ? info.recv_utime : now;
   pending_command_utime_ = msg.utime;
   WriteNewInput();
@@ -405,7 +386,8 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
   if (observation == observations_.end() || observation->second != msg.observation_utime) {
     reason = "it answers an observation this bridge did not publish (seq " +
              std::to_string(msg.observation_seq) + ")";
-  } else if (now - msg.utime > options_.filter.max_age_us && options_.filter.max_age_us > 0) {
+  } else if (const int64_t max_age_us = options_.gate.filter.max_age_us;
+             max_age_us > 0 && now - msg.utime > max_age_us) {
     reason = "it is stale";
   }
   if (!reason.empty() || !chunks_.Add(msg, &reason)) {
@@ -419,7 +401,7 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
   }
   ++stats_.chunks_accepted;
   chunk_is_newest_ = true;
-  watchdog_.Feed(now);
+  gate_.Feed(now);
   pending_recv_utime_ = info.recv_utime > 0 ? info.recv_utime : now;
   pending_command_utime_ = msg.utime;
   WriteNewInput();
@@ -516,9 +498,7 @@ void ArmBridge::Start() {
     }
   }
   ReadArms();
-  limiter_.Reset(FollowerCommandUnits());
-  holding_ = true;
-  hold_target_ = limiter_.last_goal();
+  gate_.Arm(FollowerCommandUnits());
   ready_ = true;
   phase_detail_.clear();
   node_->SetState(service_heartbeat_t::STATE_RUNNING);
@@ -592,21 +572,12 @@ void ArmBridge::UpdateMetrics() {
   const BridgeStats s = stats();
   node_->SetMetric("ticks", static_cast<double>(s.ticks));
   node_->SetMetric("goal_writes", static_cast<double>(s.goal_writes));
-  node_->SetMetric("holding", holding_ ? 1.0 : 0.0);
-  node_->SetMetric("watchdog_holds", static_cast<double>(s.holds));
-  node_->SetMetric("commands_accepted", static_cast<double>(filter_.accepted()));
-  for (int r = 0; r < static_cast<int>(Rejection::kCount); ++r) {
-    const Rejection reason = static_cast<Rejection>(r);
-    int64_t count = filter_.rejected(reason);
-    if (reason == Rejection::kNonFinite) count += node_->counters(kCommandChannel).invalid;
-    node_->SetMetric(RejectionMetric(reason), static_cast<double>(count));
+  for (const auto& [name, value] : gate_.Metrics(node_->counters(kCommandChannel).invalid)) {
+    node_->SetMetric(name, value);
   }
   node_->SetMetric("rejected_not_ready", static_cast<double>(s.commands_ignored_not_ready));
-  node_->SetMetric("publisher_restarts", static_cast<double>(filter_.publisher_restarts()));
   node_->SetMetric("chunks_accepted", static_cast<double>(s.chunks_accepted));
   node_->SetMetric("chunks_rejected", static_cast<double>(s.chunks_rejected));
-  node_->SetMetric("clamped_to_limits", static_cast<double>(limiter_.limit_clamps()));
-  node_->SetMetric("clamped_to_max_step", static_cast<double>(limiter_.rate_clamps()));
   dxl::BusCounters bus;
   int faulted = 0;
   std::string faults;
@@ -644,10 +615,11 @@ void ArmBridge::ReportServiceState() {
   if (!ready_) return;
   if (!faults_.empty()) {
     node_->SetState(service_heartbeat_t::STATE_DEGRADED, faults_);
-  } else if (holding_ && watchdog_.ever_fed() && options_.mode == BridgeMode::kFollower) {
-    node_->SetState(
-        service_heartbeat_t::STATE_DEGRADED,
-        "holding: no valid command within " + std::to_string(watchdog_.limit_us() / 1000) + " ms");
+  } else if (gate_.holding() && gate_.watchdog().ever_fed() &&
+             options_.mode == BridgeMode::kFollower) {
+    node_->SetState(service_heartbeat_t::STATE_DEGRADED,
+                    "holding: no valid command within " +
+                        std::to_string(gate_.watchdog().limit_us() / 1000) + " ms");
   } else {
     node_->SetState(service_heartbeat_t::STATE_RUNNING);
   }

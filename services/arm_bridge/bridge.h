@@ -13,9 +13,8 @@
 #include "msact/arm_command_t.hpp"
 #include "msact/arm_state_t.hpp"
 #include "services/arm_bridge/chunk_executor.h"
-#include "services/arm_bridge/command_filter.h"
 #include "services/arm_bridge/dynamixel_arm.h"
-#include "services/arm_bridge/motion_limiter.h"
+#include "services/arm_control/command_gate.h"
 #include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -38,17 +37,12 @@ const char* BridgeModeName(BridgeMode mode);
 
 struct BridgeOptions {
   BridgeMode mode = BridgeMode::kFollower;
-  /// Who may command and how commands are checked; its key (if any) also signs the commands
-  /// teleop publishes.
-  CommandFilterOptions filter;
+  /// The command contract (who may command, freshness, order, limits, step clamp, start-up
+  /// guard, watchdog and hold); its key (if any) also signs the commands teleop publishes.
+  arm_control::CommandGateOptions gate;
   /// Also execute POLICY_CHUNK (action chunks carry no MAC: refused together with a key).
   bool accept_chunks = false;
   ChunkExecutorOptions chunks;
-  MotionLimits limits;
-  /// [us] no valid command this long -> hold. 60 ms (three 50 Hz commands missed) keeps the
-  /// first HOLDING state within 80 ms of the last command.
-  int64_t watchdog_us = 60'000;
-  HoldMode hold_mode = HoldMode::kLastGoal;
   std::string teleop_source = "teleop";
   /// Start-up: move to the start pose (grippers to rest) slowly; shut-down: to the safe pose,
   /// then torque off. Off skips the motion (torque still goes on / off).
@@ -67,7 +61,6 @@ struct BridgeOptions {
 struct BridgeStats {
   int64_t ticks = 0;
   int64_t goal_writes = 0;
-  int64_t holds = 0;  ///< times the watchdog started a hold
   int64_t commands_ignored_not_ready = 0;
   int64_t chunks_accepted = 0;
   int64_t chunks_rejected = 0;
@@ -83,8 +76,9 @@ struct BridgeStats {
 };
 
 /// The arm bridge's loop: reads every arm once per 50 Hz tick, publishes ALOHA_STATE (and
-/// ALOHA_LEADER_STATE), and moves the followers according to the mode, through the safety chain
-/// CommandFilter -> MotionLimiter -> per-arm fault gate, with a command watchdog that holds.
+/// ALOHA_LEADER_STATE), and moves the followers according to the mode, through the command
+/// contract msact-sim applies too (arm_control::CommandGate: filter, limits, step clamp,
+/// start-up guard, watchdog and hold), then the per-arm fault gate.
 /// A command is written the moment it arrives (the step limit scales with the time since the
 /// previous write), so command-to-goal latency is the filter plus one sync write.
 ///
@@ -117,12 +111,11 @@ class ArmBridge {
   void UpdateMetrics();
 
   bool ready() const { return ready_; }
-  bool holding() const { return holding_; }
+  bool holding() const { return gate_.holding(); }
   BridgeStats stats() const;
-  const CommandFilter& filter() const { return filter_; }
-  const MotionLimiter& limiter() const { return limiter_; }
+  const arm_control::CommandGate& gate() const { return gate_; }
   /// The 14-vector last written as goals [command units].
-  const JointVector& last_goal() const { return limiter_.last_goal(); }
+  const JointVector& last_goal() const { return gate_.last_goal(); }
 
  private:
   std::vector<DynamixelArm*> ActiveArms() const;
@@ -153,20 +146,15 @@ class ArmBridge {
   std::array<DynamixelArm*, aloha::kNumArms> leaders_;
   LcmNode* node_;
   Clock* clock_;
-  CommandFilter filter_;
-  MotionLimiter limiter_;
-  CommandWatchdog watchdog_;
+  arm_control::CommandGate gate_;
   ChunkExecutor chunks_;
   RateLimitedLog reject_log_;
 
   bool ready_ = false;
   bool stopping_ = false;
-  bool holding_ = false;
   int64_t last_write_ns_ = -1;
-  std::optional<JointVector> command_target_;  // the newest accepted ALOHA_COMMAND
-  bool command_pending_ = false;               // accepted but not yet written
+  bool command_pending_ = false;  // accepted but not yet written
   bool chunk_is_newest_ = false;
-  std::optional<JointVector> hold_target_;
   int64_t pending_recv_utime_ = 0;  // receive time of the command not yet written
   int64_t pending_command_utime_ = 0;
   int64_t teleop_seq_ = 0;                   // seq of the commands teleop publishes

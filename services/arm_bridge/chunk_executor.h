@@ -6,7 +6,7 @@
 #include <string>
 
 #include "msact/action_chunk_t.hpp"
-#include "services/arm_bridge/motion_limiter.h"
+#include "services/arm_control/motion_limiter.h"
 
 namespace msact::arm_bridge {
 

@@ -4,6 +4,7 @@
 
 #include "services/arm_bridge/app.h"
 #include "services/arm_bridge/benchmark.h"
+#include "services/arm_control/gate_flags.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 
@@ -13,7 +14,7 @@ using namespace msact;
 using namespace msact::arm_bridge;
 
 void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::string* bus,
-                 std::string* hold, std::vector<std::string>* sources) {
+                 arm_control::GateFlags* gate_flags) {
   BridgeOptions& b = config->bridge;
   run->add_option("--mode", *mode,
                   "follower (obey ALOHA_COMMAND), teleop (leaders drive the "
@@ -30,28 +31,7 @@ void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::strin
   run->add_option("--port-dir", config->port_dir,
                   "look for the configured port names in this directory (msact-arm-bridge "
                   "emulate --link-dir)");
-  run->add_option("--auth-key-file", config->auth_key_file,
-                  "shared key (hex): accept only ALOHA_COMMAND with a valid HMAC-SHA256, and "
-                  "sign what teleop publishes. Needed when LCM reaches other hosts")
-      ->check(CLI::ExistingFile);
-  run->add_option("--command-source", *sources,
-                  "accept ALOHA_COMMAND only from these sources ('any': every source)")
-      ->capture_default_str();
-  run->add_option("--command-max-age-ms", b.filter.max_age_us,
-                  "commands older than this are stale (0: no check; hosts need synced clocks)")
-      ->transform(MillisecondsToMicroseconds());
-  run->add_option("--watchdog-ms", b.watchdog_us,
-                  "no valid command this long: hold (the arms have no brakes, so they hold, "
-                  "never go limp)")
-      ->transform(MillisecondsToMicroseconds());
-  run->add_option("--hold", *hold, "what a hold keeps: last_goal or current_position")
-      ->capture_default_str();
-  run->add_option("--max-step-rad", b.limits.max_step_rad,
-                  "largest joint change per 20 ms tick [rad]; faster commands are slowed")
-      ->capture_default_str();
-  run->add_option("--max-step-gripper", b.limits.max_step_gripper,
-                  "largest gripper change per tick [normalised]")
-      ->capture_default_str();
+  arm_control::AddGateFlags(run, &b.gate, gate_flags);
   run->add_flag("--accept-chunks", b.accept_chunks,
                 "also execute POLICY_CHUNK action chunks (not with --auth-key-file)");
   run->add_flag("!--no-ensemble", b.chunks.temporal_ensemble,
@@ -91,10 +71,10 @@ int main(int argc, char** argv) {
   AddCommonOptions(&app, &common);
 
   RunConfig run_config;
-  std::string mode = "follower", bus = "serial", hold = "last_goal";
-  std::vector<std::string> sources = {"policy"};
+  std::string mode = "follower", bus = "serial";
+  arm_control::GateFlags gate_flags;
   CLI::App* run = app.add_subcommand("run", "run the bridge")->fallthrough();
-  AddRunFlags(run, &run_config, &mode, &bus, &hold, &sources);
+  AddRunFlags(run, &run_config, &mode, &bus, &gate_flags);
 
   EmulateConfig emulate_config;
   CLI::App* emulate =
@@ -134,11 +114,9 @@ int main(int argc, char** argv) {
     if (*run) {
       run_config.common = common;
       if (!ParseBridgeMode(mode, &run_config.bridge.mode)) throw ConfigError("--mode: " + mode);
-      if (!ParseHoldMode(hold, &run_config.bridge.hold_mode)) throw ConfigError("--hold: " + hold);
       if (bus != "serial" && bus != "emulated") throw ConfigError("--bus: serial or emulated");
       run_config.bus = bus == "emulated" ? BusKind::kEmulated : BusKind::kSerial;
-      if (sources.size() == 1 && sources[0] == "any") sources.clear();
-      run_config.bridge.filter.allowed_sources = sources;
+      arm_control::ApplyGateFlags(gate_flags, &run_config.bridge.gate);
       return RunBridge(run_config);
     }
     if (*emulate) {

@@ -55,6 +55,9 @@ constexpr double kMaxPlausibleJointValue = 1000.0;
 
 }  // namespace aloha
 
+/// The 14 joints in ACT's layout: arm joints [rad], grippers normalised 0 (closed) .. 1 (open).
+using JointVector = std::array<double, aloha::kNumJoints>;
+
 /// Gripper calibration: how raw gripper readings map to the normalised 0 (closed) .. 1 (open)
 /// value on LCM. Leader and follower grippers differ, and so do hardware revisions (original
 /// ALOHA vs. the Trossen ALOHA 2 kits), which is why these live in a file, not in code.

@@ -24,7 +24,7 @@ add_library(msact_sim
   task_rules.cc
   visual_disturbance.cc)
 target_link_libraries(msact_sim
-  PUBLIC msact_common ${MUJOCO_LIBRARY} ${EGL_LIBRARY}
+  PUBLIC msact_common msact_arm_control ${MUJOCO_LIBRARY} ${EGL_LIBRARY}
   PRIVATE nlohmann_json::nlohmann_json msact_project_options)
 target_include_directories(msact_sim SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR} ${EGL_INCLUDE_DIR})
 

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "services/arm_control/gate_flags.h"
 #include "services/common/build_info.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
@@ -37,7 +38,8 @@ struct Flags {
   std::string eval_mode = "lockstep";
   int64_t lockstep_timeout_ms = 2000;
   uint64_t seed = 0;
-  std::string command_source;
+  arm_control::CommandGateOptions gate = SimGateDefaults();
+  arm_control::GateFlags gate_flags;
   std::string disturbance = "none";
   int episodes = 1;
   int episode_ticks = ScriptedTrajectory::kEpisodeTicks;
@@ -70,7 +72,8 @@ SimServiceConfig ServiceConfig(const Flags& f) {
   c.mode = ParseStepMode(f.mode);
   c.lockstep_timeout_us = f.lockstep_timeout_ms * 1000;
   c.seed = f.seed;
-  c.command_source = f.command_source;
+  c.gate = f.gate;
+  arm_control::ApplyGateFlags(f.gate_flags, &c.gate);
   try {
     c.disturbance = ParseDisturbance(f.disturbance);
   } catch (const std::invalid_argument& error) {
@@ -135,9 +138,9 @@ int Eval(const Flags& f) {
   for (int i = 0; i < f.episodes && !ShutdownRequested(); ++i) {
     const uint64_t seed = f.seed + i;
     const std::filesystem::path kept =
-        f.results_dir.empty() ? std::filesystem::path()
-                              : std::filesystem::path(f.results_dir) /
-                                    ("episode_" + std::to_string(seed) + ".json");
+        f.results_dir.empty()
+            ? std::filesystem::path()
+            : std::filesystem::path(f.results_dir) / ("episode_" + std::to_string(seed) + ".json");
     if (!kept.empty() && std::filesystem::exists(kept)) {
       // An earlier run finished this episode: its result stands (seeded, so rerunning it
       // would give the same episode).
@@ -214,7 +217,7 @@ int main(int argc, char** argv) {
   run->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms,
                   "lockstep: hold after waiting this long for the answer")
       ->capture_default_str();
-  run->add_option("--command-source", f.command_source, "accept commands only from this source");
+  msact::arm_control::AddGateFlags(run, &f.gate, &f.gate_flags);
   CLI::App* record = app.add_subcommand("record-scripted", "write scripted ACT-format episodes");
   scene_flags(record);
   record->add_option("--episodes", f.episodes)->capture_default_str();
@@ -241,6 +244,7 @@ int main(int argc, char** argv) {
                    "(<dir>/episode_<seed>/trace.json)");
   eval->add_option("--wait-for-policy-s", f.wait_for_policy_s)->capture_default_str();
   eval->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms)->capture_default_str();
+  msact::arm_control::AddGateFlags(eval, &f.gate, &f.gate_flags);
   CLI::App* teleop =
       app.add_subcommand("scripted-teleop", "act as a teleoperator: scripted commands over LCM");
   teleop->add_option("--task", f.task)->capture_default_str();
@@ -253,8 +257,9 @@ int main(int argc, char** argv) {
   bench->add_option("--seeds", f.bench_seeds, "scripted episodes per task (0: none)")
       ->capture_default_str();
   std::vector<std::string> bench_scenes;
-  bench->add_option("--scene", bench_scenes,
-                    "also measure these MJCF files (e.g. ACT's bimanual_viperx_transfer_cube.xml)")
+  bench
+      ->add_option("--scene", bench_scenes,
+                   "also measure these MJCF files (e.g. ACT's bimanual_viperx_transfer_cube.xml)")
       ->check(CLI::ExistingFile);
   bench->add_option("--cameras", f.cameras, "cameras rendered each tick")
       ->delimiter(',')

@@ -8,6 +8,12 @@
 
 namespace msact::sim {
 
+arm_control::CommandGateOptions SimGateDefaults() {
+  arm_control::CommandGateOptions options;
+  options.filter.allowed_sources.clear();
+  return options;
+}
+
 StepMode ParseStepMode(const std::string& name) {
   if (name == "realtime") return StepMode::kRealtime;
   if (name == "lockstep") return StepMode::kLockstep;
@@ -22,6 +28,7 @@ SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot,
       node_(node),
       clock_(clock),
       mode_(config.mode),
+      gate_(config.gate, &robot_),
       realtime_loop_(aloha::kControlPeriodUs, clock) {
   if (config.image_width_px <= 0 || config.image_height_px <= 0) {
     throw std::invalid_argument("image size must be positive");
@@ -61,33 +68,42 @@ void SimService::Reset(TaskId task, uint64_t seed) {
   if (task != config_.task || !sim_) BuildSim(task);
   sim_->Reset(seed);
   seed_ = seed;
-  applied_command_ = sim_->State().position;
-  pending_command_.reset();
+  // Like the bridge after its start-up: hold where the arms stand until a first valid command,
+  // which passes the start-up guard.
+  gate_.Arm(sim_->State().position);
+  tick_answered_ = false;
   episode_held_ticks_ = 0;
-  last_tick_held_ = false;
   realtime_loop_.Start();
   episode_start_utime_ =
       std::max(clock_->NowUtime(), last_capture_utime_ + aloha::kControlPeriodUs);
 }
 
+int64_t SimService::ControlUtime() const {
+  // The watchdog runs on the time the arms live in: the wall clock in realtime mode, sim time
+  // otherwise (a lockstep tick waiting for a slow answer is no silence: the world waits too).
+  return mode_ == StepMode::kRealtime
+             ? clock_->NowUtime()
+             : episode_start_utime_ + sim_->tick() * aloha::kControlPeriodUs;
+}
+
 void SimService::OnCommand(const arm_command_t& msg, const ReceiveInfo&) {
-  if (msg.num_joints != aloha::kNumJoints ||
-      (!config_.command_source.empty() && msg.source != config_.command_source)) {
-    ++rejected_commands_;
-    return;
-  }
-  if (mode_ == StepMode::kLockstep) {
-    // Only the answer to the observation now on the wire counts.
-    if (msg.observation_seq != state_msg_.seq) {
-      ++stale_commands_;
-      return;
+  const int64_t now = clock_->NowUtime();
+  const std::optional<arm_control::Rejection> rejection = gate_.Offer(msg, now, ControlUtime());
+  if (rejection) {
+    int64_t suppressed = 0;
+    if (reject_log_.ShouldLog(now, &suppressed)) {
+      spdlog::warn("rejected ALOHA_COMMAND seq {} from '{}': {} ({} more suppressed)", msg.seq,
+                   msg.source, arm_control::DescribeRejection(*rejection), suppressed);
     }
-  } else if (msg.observation_utime < state_msg_.utime - config_.stale_command_us ||
-             msg.observation_seq > state_msg_.seq) {
-    ++stale_commands_;
     return;
   }
-  pending_command_ = msg;
+  // Lockstep waits for the answer to the observation now on the wire. A late answer to an
+  // earlier one is still the newest valid command (applied if the awaited answer never comes).
+  if (mode_ == StepMode::kLockstep && msg.observation_seq != state_msg_.seq) {
+    ++late_answers_;
+    return;
+  }
+  tick_answered_ = true;
   command_arrival_ns_ = clock_->MonotonicNs();
 }
 
@@ -100,7 +116,7 @@ void SimService::OnControl(const sim_control_t& msg, const ReceiveInfo&) {
     try {
       ParseTaskId(msg.task);
     } catch (const std::invalid_argument&) {
-      ++rejected_commands_;
+      ++ignored_controls_;
       return;
     }
   }
@@ -150,15 +166,16 @@ void SimService::PublishObservation() {
     }
   }
   const ArmState state = sim_->State();
+  // The watchdog before the state, so that the state published now already says HOLDING.
+  gate_.UpdateHold(ControlUtime(), state.position);
   state_msg_.utime = capture_utime;
   state_msg_.num_joints = aloha::kNumJoints;
   state_msg_.joint_names.assign(aloha::JointNames().begin(), aloha::JointNames().end());
   state_msg_.position.assign(state.position.begin(), state.position.end());
   state_msg_.velocity.assign(state.velocity.begin(), state.velocity.end());
   state_msg_.effort.assign(state.effort.begin(), state.effort.end());
-  const bool holding = last_tick_held_;
-  state_msg_.status = holding ? arm_state_t::STATUS_HOLDING : arm_state_t::STATUS_OK;
-  state_msg_.status_detail = holding ? "no valid command: holding the last one" : "";
+  state_msg_.status = gate_.holding() ? arm_state_t::STATUS_HOLDING : arm_state_t::STATUS_OK;
+  state_msg_.status_detail = gate_.StatusDetail(ControlUtime());
   node_->Publish(kStateChannel, &state_msg_);
   observation_publish_ns_ = clock_->MonotonicNs();
 
@@ -178,13 +195,13 @@ void SimService::PublishObservation() {
 
 TickReport SimService::RunTick() {
   ApplyPendingControl();
-  pending_command_.reset();
+  tick_answered_ = false;
   PublishObservation();
   TickReport report;
   switch (mode_) {
     case StepMode::kLockstep: {
       const int64_t deadline = observation_publish_ns_ + config_.lockstep_timeout_us * 1000;
-      while (!pending_command_ && !pending_reset_ && !ShutdownRequested()) {
+      while (!tick_answered_ && !pending_reset_ && !ShutdownRequested()) {
         const int64_t left_ns = deadline - clock_->MonotonicNs();
         if (left_ns <= 0) break;
         node_->HandleFor(static_cast<int>(std::min<int64_t>(left_ns / 1'000'000 + 1, 100)));
@@ -200,17 +217,17 @@ TickReport SimService::RunTick() {
       node_->HandleFor(0);
       break;
   }
-  last_tick_held_ = !pending_command_;
-  if (pending_command_) {
-    std::copy(pending_command_->position.begin(), pending_command_->position.end(),
-              applied_command_.begin());
+  if (tick_answered_) {
     report.answered = true;
     report.response_us = (command_arrival_ns_ - observation_publish_ns_) / 1000;
   } else {
     ++held_ticks_;
     ++episode_held_ticks_;
   }
-  sim_->SetCommand(applied_command_.data());
+  // Unanswered ticks apply the gate's target again: the last command, or the hold.
+  gate_.UpdateHold(ControlUtime(), sim_->State().position);
+  const JointVector goal = gate_.Step(gate_.Target());
+  sim_->SetCommand(goal.data());
   sim_->Step();
   ++ticks_;
   UpdateMetrics();
@@ -229,8 +246,11 @@ void SimService::UpdateMetrics() {
   }
   node_->SetMetric("tick", static_cast<double>(sim_->tick()));
   node_->SetMetric("held_ticks", static_cast<double>(held_ticks_));
-  node_->SetMetric("rejected_commands", static_cast<double>(rejected_commands_));
-  node_->SetMetric("stale_commands", static_cast<double>(stale_commands_));
+  for (const auto& [name, value] : gate_.Metrics(node_->counters(kCommandChannel).invalid)) {
+    node_->SetMetric(name, value);
+  }
+  node_->SetMetric("late_answers", static_cast<double>(late_answers_));
+  node_->SetMetric("ignored_controls", static_cast<double>(ignored_controls_));
   node_->SetMetric("reward_stage", sim_->reward_stage());
 }
 
@@ -240,14 +260,14 @@ void SimService::Run() {
 
 bool SimService::WaitForResponder(int64_t timeout_us) {
   const int64_t deadline = clock_->MonotonicNs() + timeout_us * 1000;
-  pending_command_.reset();
+  tick_answered_ = false;
   while (!ShutdownRequested() && clock_->MonotonicNs() < deadline) {
     PublishObservation();
     const int64_t republish = clock_->MonotonicNs() + 500'000'000;
-    while (!pending_command_ && clock_->MonotonicNs() < std::min(republish, deadline)) {
+    while (!tick_answered_ && clock_->MonotonicNs() < std::min(republish, deadline)) {
       node_->HandleFor(50);
     }
-    if (pending_command_) return true;
+    if (tick_answered_) return true;
   }
   return false;
 }

@@ -11,9 +11,11 @@
 #include "msact/image_t.hpp"
 #include "msact/sim_control_t.hpp"
 #include "msact/sim_task_status_t.hpp"
+#include "services/arm_control/command_gate.h"
 #include "services/common/clock.h"
 #include "services/common/image_codec.h"
 #include "services/common/lcm_node.h"
+#include "services/common/logging.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
 #include "services/sim/aloha_sim.h"
@@ -22,6 +24,11 @@
 #include "services/sim/offscreen_renderer.h"
 
 namespace msact::sim {
+
+/// The arm side's command contract as the sim applies it by default: msact-arm-bridge's rules,
+/// except that any source may command (in simulation the scripted teleoperator commands the
+/// arms as well as the policy; `--command-source` narrows it as on the rig).
+arm_control::CommandGateOptions SimGateDefaults();
 
 /// How simulated time advances (values of sim_control_t.STEP_MODE_*).
 enum class StepMode : int8_t { kRealtime = 0, kLockstep = 1, kFast = 2 };
@@ -35,13 +42,14 @@ struct SimServiceConfig {
   int image_width_px = 640;
   int image_height_px = 480;
   int msaa_samples = -1;  ///< anti-aliasing samples; -1: the scene's own (OffscreenRenderer)
-  bool jpeg = false;  ///< publish JPEG instead of raw RGB8
+  bool jpeg = false;      ///< publish JPEG instead of raw RGB8
   int jpeg_quality = 90;
   StepMode mode = StepMode::kRealtime;
   int64_t lockstep_timeout_us = 2'000'000;  ///< wait this long for an answer, then hold
-  int64_t stale_command_us = 200'000;  ///< realtime: reject commands answering older observations
   uint64_t seed = 0;
-  std::string command_source;  ///< accept ALOHA_COMMAND only from it; empty: any
+  /// Which ALOHA_COMMAND moves the arms and how: the rules msact-arm-bridge applies, on the
+  /// wall clock commanders stamp `utime` with, whatever the step mode.
+  arm_control::CommandGateOptions gate = SimGateDefaults();
   /// What the cameras see besides the task, drawn per episode from its seed (evaluation
   /// under the paper's visual disturbances).
   Disturbance disturbance = Disturbance::kNone;
@@ -64,9 +72,12 @@ struct TickReport {
 ///  - fast: at once, applying whatever valid command has arrived.
 /// Observations carry the wall-clock time in realtime mode and sim time (20 ms per tick, from
 /// the episode's start) in lockstep and fast mode; utimes always increase.
-/// ALOHA_COMMAND with the wrong joint count, a stale or foreign observation, or another source
-/// is rejected and counted (metrics in the heartbeat); the arms then hold. SIM_CONTROL resets
-/// (task, seed) and switches step mode between ticks.
+/// ALOHA_COMMAND passes the same arm_control::CommandGate as on the rig: a command the bridge
+/// would refuse (foreign source, wrong length, stale, out of order, forged) is refused and
+/// counted under the bridge's metric names; joint limits, the step clamp, the start-up guard
+/// (after every reset) and the watchdog's HOLDING state are the bridge's too. A tick without a
+/// new valid command applies the gate's target again (and counts in held_ticks). SIM_CONTROL
+/// resets (task, seed) and switches step mode between ticks.
 ///
 /// The node and clock are borrowed and must outlive the service. Single-threaded: call
 /// everything from the thread that owns the LCM node (and the EGL context it creates).
@@ -95,8 +106,11 @@ class SimService {
   void set_mode(StepMode mode) { mode_ = mode; }
   const AlohaSim& sim() const { return *sim_; }
   int64_t held_ticks() const { return held_ticks_; }
-  int64_t rejected_commands() const { return rejected_commands_; }
-  int64_t stale_commands() const { return stale_commands_; }
+  const arm_control::CommandGate& gate() const { return gate_; }
+  /// Lockstep: accepted commands that answered an earlier tick than the one waiting.
+  int64_t late_answers() const { return late_answers_; }
+  /// SIM_CONTROL messages naming an unknown task.
+  int64_t ignored_controls() const { return ignored_controls_; }
   /// The published state message of the current tick (tests).
   const arm_state_t& last_state() const { return state_msg_; }
 
@@ -107,6 +121,8 @@ class SimService {
   void OnControl(const sim_control_t& msg, const ReceiveInfo& info);
   void ApplyPendingControl();
   void UpdateMetrics();
+  /// [us] the clock the watchdog runs on (see ControlUtime in the .cc).
+  int64_t ControlUtime() const;
 
   SimServiceConfig config_;
   RobotConfig robot_;
@@ -124,9 +140,8 @@ class SimService {
   StepMode mode_;
   uint64_t seed_ = 0;
 
-  // The newest accepted command, and whether it answers the current tick.
-  std::optional<arm_command_t> pending_command_;
-  std::array<double, aloha::kNumJoints> applied_command_{};
+  arm_control::CommandGate gate_;
+  bool tick_answered_ = false;  // a valid command for this tick arrived (lockstep: its answer)
   int64_t observation_publish_ns_ = 0;
   int64_t command_arrival_ns_ = 0;
   std::optional<sim_control_t> pending_reset_;
@@ -138,9 +153,9 @@ class SimService {
   int64_t last_capture_utime_ = 0;   // [us] keeps published utimes increasing across resets
   int64_t held_ticks_ = 0;
   int64_t episode_held_ticks_ = 0;
-  bool last_tick_held_ = false;  ///< the previous tick applied no new command (ALOHA_STATE says so)
-  int64_t rejected_commands_ = 0;
-  int64_t stale_commands_ = 0;
+  int64_t late_answers_ = 0;
+  int64_t ignored_controls_ = 0;
+  RateLimitedLog reject_log_;
   int64_t ticks_ = 0;
 };
 

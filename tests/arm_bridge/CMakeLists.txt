@@ -3,9 +3,6 @@ msact_add_test(NAME arm_bridge_unit_test
   SOURCES
     arm_config_test.cc
     chunk_executor_test.cc
-    command_auth_test.cc
-    command_filter_test.cc
-    motion_limiter_test.cc
     protocol2_test.cc
   LIBS msact_arm_bridge
   LABELS arm_bridge)

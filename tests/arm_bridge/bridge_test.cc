@@ -38,6 +38,10 @@ class BridgeTest : public ::testing::Test {
         kLeaderStateChannel,
         [this](const arm_state_t& m, const ReceiveInfo&) { leader_states_.push_back(m); });
     options_.ceremonies = false;
+    // Without the ceremonies the arms stand where the emulator powers up, ~1 rad from the start
+    // pose most tests command: the start-up guard would ramp there (StartupGuardRampsToAFar...
+    // tests that), so it is off for the others.
+    options_.gate.startup.tolerance_rad = 10.0;
   }
 
   void MakeBridge() {
@@ -116,12 +120,38 @@ TEST_F(BridgeTest, FollowsCommandsAndPublishesTheActLayoutAt50Hz) {
   // seq counts ticks; utime is when the servos were read.
   EXPECT_EQ(states_.back().seq - states_.front().seq, static_cast<int64_t>(states_.size()) - 1);
   EXPECT_GT(states_.back().utime, states_.front().utime);
-  EXPECT_EQ(dut_->filter().accepted(), 75);
+  EXPECT_EQ(dut_->gate().filter().accepted(), 75);
   EXPECT_GT(dut_->stats().command_latency_p50_us, 0);
 }
 
+TEST_F(BridgeTest, StartupGuardRampsToAFarFirstCommandAndSaysSo) {
+  options_.gate.startup = arm_control::StartupGuard{};  // on, as deployed
+  Start();
+  const JointVector standing = dut_->last_goal();  // the emulator's power-up pose
+  double distance = 0;
+  for (int j = 0; j < aloha::kNumJoints; ++j) {
+    if (!aloha::IsGripper(j)) distance = std::max(distance, std::abs(Pose()[j] - standing[j]));
+  }
+  ASSERT_GT(distance, 0.5) << "the test needs a first command far from where the arms stand";
+  constexpr int kTicks = 10;
+  RunTicks(kTicks, [&](int) { Send(Command(Pose())); });
+  double moved = 0;
+  for (int j = 0; j < aloha::kNumJoints; ++j) {
+    if (!aloha::IsGripper(j)) moved = std::max(moved, std::abs(dut_->last_goal()[j] - standing[j]));
+  }
+  // At the ramp's 0.01 rad per tick, not the step limit's 0.1.
+  EXPECT_LE(moved, kTicks * options_.gate.startup.ramp_step_rad + 1e-9);
+  EXPECT_GT(moved, 0.5 * kTicks * options_.gate.startup.ramp_step_rad);
+  EXPECT_EQ(dut_->gate().startup_ramps(), 1);
+  EXPECT_EQ(+states_.back().status, +arm_state_t::STATUS_OK);
+  EXPECT_NE(states_.back().status_detail.find("ramping to the first command"), std::string::npos)
+      << states_.back().status_detail;
+  dut_->UpdateMetrics();
+  EXPECT_EQ(MetricOf(Heartbeat(), "startup_ramps"), 1);
+}
+
 TEST_F(BridgeTest, WatchdogHoldsWhenCommandsStopAndResumes) {
-  options_.watchdog_us = 100'000;
+  options_.gate.watchdog_us = 100'000;
   Start();
   JointVector target = Pose();
   target[kLeftWaist] += 0.2;
@@ -182,13 +212,13 @@ TEST_F(BridgeTest, MalformedCommandsAreCountedInTheHeartbeat) {
   RunTicks(3, [&](int) { Send(Command(target)); });
   dut_->UpdateMetrics();
   EXPECT_EQ(MetricOf(Heartbeat(), "rejected_malformed"), 3);
-  EXPECT_EQ(dut_->filter().accepted(), 0);
+  EXPECT_EQ(dut_->gate().filter().accepted(), 0);
 }
 
 TEST_F(BridgeTest, HoldAtCurrentPositionStopsAMoveHalfway) {
-  options_.watchdog_us = 60'000;
-  options_.hold_mode = HoldMode::kCurrentPosition;
-  options_.limits.max_step_rad = 0.02;  // 1 rad/s: the move below takes 1.5 s
+  options_.gate.watchdog_us = 60'000;
+  options_.gate.hold_mode = arm_control::HoldMode::kCurrentPosition;
+  options_.gate.limits.max_step_rad = 0.02;  // 1 rad/s: the move below takes 1.5 s
   Start();
   JointVector target = Pose();
   target[kRightWaist] += 1.5;
@@ -210,7 +240,7 @@ TEST_F(BridgeTest, CommandsAreClampedToJointLimitsAndToTheMaxStep) {
   RunTicks(1);
   const double before = dut_->last_goal()[kLeftShoulder];  // the measured pose at start
   RunTicks(1, [&](int) { Send(Command(target)); });
-  EXPECT_NEAR(dut_->last_goal()[kLeftShoulder], before + options_.limits.max_step_rad, 1e-9);
+  EXPECT_NEAR(dut_->last_goal()[kLeftShoulder], before + options_.gate.limits.max_step_rad, 1e-9);
   RunTicks(40, [&](int) { Send(Command(target)); });
   EXPECT_DOUBLE_EQ(dut_->last_goal()[kLeftShoulder], rig_.robot.upper_limit[kLeftShoulder]);
   EXPECT_DOUBLE_EQ(dut_->last_goal()[kLeftGripper], 1.0);
@@ -247,18 +277,18 @@ TEST_F(BridgeTest, MalformedStaleReplayedAndForeignCommandsAreRejectedAndCounted
   RunTicks(2);
   EXPECT_EQ(EmulatedGoal(Side::kLeft, 0), goal_before);   // nothing moved
   EXPECT_EQ(node_.counters(kCommandChannel).invalid, 1);  // NaN: dropped at decode
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kWrongLength), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kStale), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kFromFuture), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kWrongSource), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kWrongLength), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kStale), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kFromFuture), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kWrongSource), 1);
 
   const arm_command_t good = Command(target);
   RunTicks(1, [&](int) {
     Send(good);
     Send(good);  // replayed
   });
-  EXPECT_EQ(dut_->filter().accepted(), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kOutOfOrder), 1);
+  EXPECT_EQ(dut_->gate().filter().accepted(), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kOutOfOrder), 1);
   dut_->UpdateMetrics();
   const service_heartbeat_t beat = Heartbeat();
   EXPECT_EQ(MetricOf(beat, "rejected_out_of_order"), 1);
@@ -267,8 +297,8 @@ TEST_F(BridgeTest, MalformedStaleReplayedAndForeignCommandsAreRejectedAndCounted
 }
 
 TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
-  const CommandKey key = CommandKey::Generate();
-  options_.filter.key = key;
+  const arm_control::CommandKey key = arm_control::CommandKey::Generate();
+  options_.gate.filter.key = key;
   Start();
   RunTicks(2);
   const int32_t goal_before = EmulatedGoal(Side::kRight, 0);
@@ -277,13 +307,13 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
 
   arm_command_t unsigned_msg = Command(target);
   arm_command_t forged = Command(target);
-  SignCommand(&forged, CommandKey::Generate());
+  arm_control::SignCommand(&forged, arm_control::CommandKey::Generate());
   arm_command_t altered = Command(Pose());
-  SignCommand(&altered, key);
+  arm_control::SignCommand(&altered, key);
   altered.position[kRightWaist] += 0.4;  // changed after signing
   arm_command_t stale = Command(target);
   stale.utime -= 1'000'000;
-  SignCommand(&stale, key);
+  arm_control::SignCommand(&stale, key);
   RunTicks(1, [&](int) {
     Send(unsigned_msg);
     Send(forged);
@@ -292,21 +322,21 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
   });
   RunTicks(2);
   EXPECT_EQ(EmulatedGoal(Side::kRight, 0), goal_before);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kUnauthenticated), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kBadSignature), 2);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kStale), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kUnauthenticated), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kBadSignature), 2);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kStale), 1);
 
   arm_command_t genuine = Command(target);
-  SignCommand(&genuine, key);
+  arm_control::SignCommand(&genuine, key);
   RunTicks(1, [&](int) {
     Send(genuine);
     Send(genuine);  // a replay, byte for byte
   });
-  EXPECT_EQ(dut_->filter().accepted(), 1);
-  EXPECT_EQ(dut_->filter().rejected(Rejection::kOutOfOrder), 1);
+  EXPECT_EQ(dut_->gate().filter().accepted(), 1);
+  EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kOutOfOrder), 1);
   RunTicks(40, [&](int) {
     arm_command_t next = Command(target);
-    SignCommand(&next, key);
+    arm_control::SignCommand(&next, key);
     Send(next);
   });
   EXPECT_NEAR(states_.back().position[kRightWaist], target[kRightWaist], 0.01);
@@ -384,7 +414,7 @@ TEST_F(BridgeTest, ExecutesPolicyChunksAgainstItsOwnTicks) {
 
 TEST_F(BridgeTest, ChunksAndAKeyDoNotGoTogether) {
   options_.accept_chunks = true;
-  options_.filter.key = CommandKey::Generate();
+  options_.gate.filter.key = arm_control::CommandKey::Generate();
   EXPECT_THROW(MakeBridge(), BridgeError);
 }
 
@@ -462,8 +492,8 @@ TEST_F(TeleopTest, LeaderMotionReachesTheFollowerAndLcmWithTheGripperMapping) {
 }
 
 TEST_F(TeleopTest, WithAKeyTheTeleopCommandsAreSigned) {
-  const CommandKey key = CommandKey::Generate();
-  options_.filter.key = key;
+  const arm_control::CommandKey key = arm_control::CommandKey::Generate();
+  options_.gate.filter.key = key;
   std::vector<arm_command_t> commands;
   node_.Subscribe<arm_command_t>(
       kCommandChannel, [&](const arm_command_t& m, const ReceiveInfo&) { commands.push_back(m); });
@@ -471,8 +501,8 @@ TEST_F(TeleopTest, WithAKeyTheTeleopCommandsAreSigned) {
   RunTicks(5);
   ASSERT_GE(commands.size(), 4u);
   for (const arm_command_t& command : commands) {
-    EXPECT_TRUE(VerifyCommand(command, key));
-    EXPECT_FALSE(VerifyCommand(command, CommandKey::Generate()));
+    EXPECT_TRUE(arm_control::VerifyCommand(command, key));
+    EXPECT_FALSE(arm_control::VerifyCommand(command, arm_control::CommandKey::Generate()));
   }
   EXPECT_GT(commands.back().seq, commands.front().seq);  // increasing, as receivers require
 }
@@ -496,7 +526,7 @@ TEST_F(PassiveTest, PublishesStateWithoutTouchingTorqueOrGoals) {
   EXPECT_NEAR(states_.back().position[kLeftWaist], rig_.config.follower.safe_pose[0], 0.01);
   EXPECT_EQ(*left->GoalPosition(1), goal);
   EXPECT_FALSE(*left->TorqueEnabled(1));
-  EXPECT_EQ(dut_->filter().accepted(), 0);  // passive does not even listen
+  EXPECT_EQ(dut_->gate().filter().accepted(), 0);  // passive does not even listen
   dut_->Stop();
   EXPECT_FALSE(*left->TorqueEnabled(1));
 }

@@ -116,7 +116,8 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
   EXPECT_EQ(held->tick, answered->tick + 1);
   EXPECT_EQ(held->held_ticks, held_before + 1);
   EXPECT_GT(waited_s, 0.75 * kLockstepTimeoutMs / 1000.0);
-  EXPECT_EQ(+state_.status, +arm_state_t::STATUS_HOLDING);
+  // One missed tick is no hold yet: the watchdog allows 60 ms of the arms' time, as on the rig.
+  EXPECT_EQ(+state_.status, +arm_state_t::STATUS_OK) << state_.status_detail;
 
   // Malformed commands answering the current tick: counted, ignored (the tick still times out).
   arm_command_t wrong_length;
@@ -138,15 +139,24 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
   ASSERT_TRUE(after_garbage.has_value());
   EXPECT_EQ(after_garbage->held_ticks, held_before + 2);
   EXPECT_GT(waited_s, 0.75 * kLockstepTimeoutMs / 1000.0);
+  // Three missed ticks are 60 ms of sim time, the limit; after the fourth ALOHA_STATE says HOLDING.
+  EXPECT_EQ(+state_.status, +arm_state_t::STATUS_OK) << state_.status_detail;
+  auto holding = NextStatus(5.0);
+  ASSERT_TRUE(holding.has_value());
+  EXPECT_EQ(holding->held_ticks, held_before + 3);
+  EXPECT_EQ(+state_.status, +arm_state_t::STATUS_HOLDING);
+  EXPECT_NE(state_.status_detail.find("no valid command for 80 ms"), std::string::npos)
+      << state_.status_detail;
 
   // Answered again: the arms move, and ALOHA_STATE no longer says they hold.
   Answer();
   auto resumed = NextStatus(5.0);
   ASSERT_TRUE(resumed.has_value());
-  EXPECT_EQ(resumed->held_ticks, held_before + 2);
+  EXPECT_EQ(resumed->held_ticks, held_before + 3);
   EXPECT_EQ(+state_.status, +arm_state_t::STATUS_OK);
 
-  // The heartbeat reports them (invalid: NaN and garbage; rejected: wrong length).
+  // The heartbeat reports them under the bridge's names (invalid: NaN and garbage; rejected:
+  // wrong length).
   const int64_t deadline = node_->clock().MonotonicNs() + 5'000'000'000LL;
   auto metric = [this](const std::string& name) {
     for (int i = 0; i < heartbeat_.num_metrics; ++i) {
@@ -155,7 +165,7 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
     return -1.0;
   };
   while (node_->clock().MonotonicNs() < deadline &&
-         (heartbeat_.invalid < 2 || metric("rejected_commands") < 1)) {
+         (heartbeat_.invalid < 2 || metric("rejected_wrong_length") < 1)) {
     node_->HandleFor(50);
     if (!statuses_.empty()) {
       statuses_.clear();
@@ -163,7 +173,8 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
     }
   }
   EXPECT_GE(heartbeat_.invalid, 2);
-  EXPECT_GE(metric("rejected_commands"), 1);
+  EXPECT_GE(metric("rejected_wrong_length"), 1);
+  EXPECT_GE(metric("rejected_malformed"), 1) << "NaN dropped by the node counts as on the rig";
   EXPECT_GT(frames_, 10);
   EXPECT_EQ(last_frame_size_, 48 * 64 * 3);
 }

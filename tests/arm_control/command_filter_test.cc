@@ -1,10 +1,10 @@
-#include "services/arm_bridge/command_filter.h"
+#include "services/arm_control/command_filter.h"
 
 #include <gtest/gtest.h>
 
 #include <limits>
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 namespace {
 
 constexpr int64_t kNow = 1'700'000'000'000'000;  // [us]
@@ -142,4 +142,4 @@ TEST(CommandFilterOptionsTest, AKeyNeedsAFreshnessWindow) {
 }
 
 }  // namespace
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

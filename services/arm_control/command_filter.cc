@@ -1,9 +1,9 @@
-#include "services/arm_bridge/command_filter.h"
+#include "services/arm_control/command_filter.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 
 const char* RejectionMetric(Rejection reason) {
   switch (reason) {
@@ -111,4 +111,4 @@ std::optional<Rejection> CommandFilter::Evaluate(const arm_command_t& msg, int64
   return std::nullopt;
 }
 
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

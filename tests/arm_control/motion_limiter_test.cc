@@ -1,8 +1,8 @@
-#include "services/arm_bridge/motion_limiter.h"
+#include "services/arm_control/motion_limiter.h"
 
 #include <gtest/gtest.h>
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 namespace {
 
 class MotionLimiterTest : public ::testing::Test {
@@ -62,25 +62,5 @@ TEST_F(MotionLimiterTest, ResetArmTouchesOnlyThatArm) {
   EXPECT_DOUBLE_EQ(dut_.last_goal()[right], robot_.start_pose[right] + 0.2);
 }
 
-TEST(CommandWatchdogTest, StartsExpiredAndExpiresAfterTheLimit) {
-  CommandWatchdog dut(200'000);
-  EXPECT_TRUE(dut.Expired(0));
-  EXPECT_FALSE(dut.ever_fed());
-  dut.Feed(1'000'000);
-  EXPECT_FALSE(dut.Expired(1'150'000));
-  EXPECT_FALSE(dut.Expired(1'200'000));
-  EXPECT_TRUE(dut.Expired(1'200'001));
-  EXPECT_EQ(dut.Age(1'250'000), 250'000);
-}
-
-TEST(HoldModeTest, Parses) {
-  HoldMode mode;
-  ASSERT_TRUE(ParseHoldMode("current_position", &mode));
-  EXPECT_EQ(mode, HoldMode::kCurrentPosition);
-  ASSERT_TRUE(ParseHoldMode("last_goal", &mode));
-  EXPECT_EQ(mode, HoldMode::kLastGoal);
-  EXPECT_FALSE(ParseHoldMode("limp", &mode));
-}
-
 }  // namespace
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

@@ -1,4 +1,4 @@
-#include "services/arm_bridge/command_auth.h"
+#include "services/arm_control/command_auth.h"
 
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
@@ -13,7 +13,7 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 namespace {
 
 int HexValue(char c) {
@@ -107,4 +107,4 @@ bool VerifyCommand(const arm_command_t& msg, const CommandKey& key) {
   return CRYPTO_memcmp(mac.data(), msg.auth.data(), mac.size()) == 0;
 }
 
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

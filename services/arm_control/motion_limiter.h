@@ -6,11 +6,9 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 
-using JointVector = std::array<double, aloha::kNumJoints>;  ///< [rad; grippers 0..1]
-
-/// Limits of the motion the bridge lets through, per tick of the 50 Hz loop.
+/// Limits of the motion the arm side lets through, per tick of the 50 Hz loop.
 struct MotionLimits {
   double max_step_rad = 0.1;      ///< [rad/tick] arm joints: 0.1 rad at 50 Hz = 5 rad/s
   double max_step_gripper = 0.2;  ///< [normalised/tick] grippers
@@ -32,15 +30,20 @@ class MotionLimiter {
   /// The goal toward `target`; becomes the new baseline. `fraction` (0..1] of a tick's step is
   /// allowed: writes closer together than a tick move proportionally less.
   JointVector Limit(const JointVector& target, double fraction = 1.0);
+  /// As Limit, with steps no larger than `slower`'s (the start-up guard's ramp).
+  JointVector LimitSlower(const JointVector& target, const MotionLimits& slower, double fraction);
 
   const JointVector& last_goal() const { return goal_; }
   /// True when the last goal is `target` clamped into the limits (nothing left to step).
   bool Reached(const JointVector& target) const;
   int64_t limit_clamps() const { return limit_clamps_; }  ///< joints clamped into limits
   int64_t rate_clamps() const { return rate_clamps_; }    ///< joints slowed to the max step
-  double max_step(int joint) const;
+  double max_step(int joint) const { return Step(limits_, joint); }
 
  private:
+  static double Step(const MotionLimits& limits, int joint);
+  JointVector Clamp(const JointVector& target, const MotionLimits& limits, double fraction);
+
   const RobotConfig* robot_;
   MotionLimits limits_;
   JointVector goal_{};
@@ -48,33 +51,4 @@ class MotionLimiter {
   int64_t rate_clamps_ = 0;
 };
 
-/// What a follower does when commands stop.
-enum class HoldMode {
-  kLastGoal,         ///< keep the last goal written (the arm settles there)
-  kCurrentPosition,  ///< freeze where the arm is when the watchdog fires
-};
-/// "last_goal" / "current_position".
-bool ParseHoldMode(const std::string& text, HoldMode* mode);
-
-/// No valid command within `limit_us` -> expired. Starts expired: nothing moves the arm until
-/// a first valid command. Pure bookkeeping on the caller's clock.
-class CommandWatchdog {
- public:
-  explicit CommandWatchdog(int64_t limit_us) : limit_us_(limit_us) {}
-  void Feed(int64_t now_utime) {
-    fed_ = true;
-    last_utime_ = now_utime;
-  }
-  bool Expired(int64_t now_utime) const { return !fed_ || now_utime - last_utime_ > limit_us_; }
-  /// [us] since the last valid command (0 before the first).
-  int64_t Age(int64_t now_utime) const { return fed_ ? now_utime - last_utime_ : 0; }
-  bool ever_fed() const { return fed_; }
-  int64_t limit_us() const { return limit_us_; }
-
- private:
-  int64_t limit_us_;
-  bool fed_ = false;
-  int64_t last_utime_ = 0;
-};
-
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

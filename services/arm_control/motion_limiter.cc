@@ -1,17 +1,17 @@
-#include "services/arm_bridge/motion_limiter.h"
+#include "services/arm_control/motion_limiter.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 
 MotionLimiter::MotionLimiter(const RobotConfig* robot, const MotionLimits& limits)
     : robot_(robot), limits_(limits) {
   goal_ = robot_->start_pose;
 }
 
-double MotionLimiter::max_step(int joint) const {
-  return aloha::IsGripper(joint) ? limits_.max_step_gripper : limits_.max_step_rad;
+double MotionLimiter::Step(const MotionLimits& limits, int joint) {
+  return aloha::IsGripper(joint) ? limits.max_step_gripper : limits.max_step_rad;
 }
 
 void MotionLimiter::Reset(const JointVector& goal) {
@@ -27,13 +27,25 @@ void MotionLimiter::ResetArm(aloha::Side side, const JointVector& goal) {
 }
 
 JointVector MotionLimiter::Limit(const JointVector& target, double fraction) {
+  return Clamp(target, limits_, fraction);
+}
+
+JointVector MotionLimiter::LimitSlower(const JointVector& target, const MotionLimits& slower,
+                                       double fraction) {
+  const MotionLimits limits{std::min(slower.max_step_rad, limits_.max_step_rad),
+                            std::min(slower.max_step_gripper, limits_.max_step_gripper)};
+  return Clamp(target, limits, fraction);
+}
+
+JointVector MotionLimiter::Clamp(const JointVector& target, const MotionLimits& limits,
+                                 double fraction) {
   fraction = std::clamp(fraction, 0.0, 1.0);
   for (int j = 0; j < aloha::kNumJoints; ++j) {
     double value = target[j];
     const double clamped = std::clamp(value, robot_->lower_limit[j], robot_->upper_limit[j]);
     if (clamped != value) ++limit_clamps_;
     value = clamped;
-    const double step = max_step(j) * fraction;
+    const double step = Step(limits, j) * fraction;
     const double limited = std::clamp(value, goal_[j] - step, goal_[j] + step);
     if (limited != value) ++rate_clamps_;
     goal_[j] = limited;
@@ -49,15 +61,4 @@ bool MotionLimiter::Reached(const JointVector& target) const {
   return true;
 }
 
-bool ParseHoldMode(const std::string& text, HoldMode* mode) {
-  if (text == "last_goal") {
-    *mode = HoldMode::kLastGoal;
-  } else if (text == "current_position") {
-    *mode = HoldMode::kCurrentPosition;
-  } else {
-    return false;
-  }
-  return true;
-}
-
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

@@ -1,4 +1,4 @@
-#include "services/arm_bridge/command_auth.h"
+#include "services/arm_control/command_auth.h"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -9,7 +9,7 @@
 
 #include "services/common/robot_spec.h"
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 namespace {
 
 arm_command_t Command() {
@@ -93,4 +93,4 @@ TEST(CommandKeyTest, LoadFileWarnsWhenOthersCanRead) {
 }
 
 }  // namespace
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

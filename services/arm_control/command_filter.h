@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "msact/arm_command_t.hpp"
-#include "services/arm_bridge/command_auth.h"
+#include "services/arm_control/command_auth.h"
 #include "services/common/robot_spec.h"
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 
 /// Why a command was refused. Each reason has its own counter in the heartbeat.
 enum class Rejection {
@@ -77,4 +77,4 @@ class CommandFilter {
   std::array<int64_t, static_cast<int>(Rejection::kCount)> rejected_{};
 };
 
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control

@@ -7,7 +7,7 @@
 
 #include "msact/arm_command_t.hpp"
 
-namespace msact::arm_bridge {
+namespace msact::arm_control {
 
 /// A shared secret for authenticating arm commands. Its bytes never appear in logs.
 class CommandKey {
@@ -41,4 +41,4 @@ void SignCommand(arm_command_t* msg, const CommandKey& key);
 /// True when auth holds the MAC of the rest of the message under `key` (constant-time compare).
 bool VerifyCommand(const arm_command_t& msg, const CommandKey& key);
 
-}  // namespace msact::arm_bridge
+}  // namespace msact::arm_control
