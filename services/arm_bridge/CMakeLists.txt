@@ -14,6 +14,7 @@ add_library(msact_arm_bridge
   arm_config.cc
   dynamixel_arm.cc
   arm_rig.cc
+  mirror_arm.cc
   chunk_executor.cc
   bridge.cc
   app.cc

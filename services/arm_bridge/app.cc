@@ -13,6 +13,7 @@
 #include <cstring>
 #include <thread>
 
+#include "services/arm_bridge/mirror_arm.h"
 #include "services/arm_control/command_auth.h"
 #include "services/common/lcm_node.h"
 #include "services/common/shutdown.h"
@@ -65,6 +66,13 @@ std::array<std::array<std::string, aloha::kNumArms>, 2> PortsIn(const ArmBridgeC
   return paths;
 }
 
+BusKind ParseBusKind(const std::string& text) {
+  if (text == "serial") return BusKind::kSerial;
+  if (text == "emulated") return BusKind::kEmulated;
+  if (text == "mirror") return BusKind::kMirror;
+  throw ConfigError("--bus: '" + text + "' (serial, emulated or mirror)");
+}
+
 int RunBridge(const RunConfig& config) {
   const RobotConfig robot = LoadRobotConfig(config.common);
   const ArmBridgeConfig arm_config = LoadArmConfig(config.arm_config);
@@ -79,9 +87,29 @@ int RunBridge(const RunConfig& config) {
   }
   const bool with_leaders = options.mode == BridgeMode::kTeleop;
 
+  // [role][side]; leaders only in teleop.
+  std::array<std::array<ArmInterface*, aloha::kNumArms>, 2> arms{};
+  std::vector<std::unique_ptr<MirrorArm>> mirrors;
   std::unique_ptr<EmulatedRig> emulated;
+  std::unique_ptr<ArmRig> rig;
   std::array<std::array<std::string, aloha::kNumArms>, 2> paths;
-  if (config.bus == BusKind::kEmulated) {
+  if (config.bus == BusKind::kMirror) {
+    for (ArmRole role : {ArmRole::kFollower, ArmRole::kLeader}) {
+      if (role == ArmRole::kLeader && !with_leaders) continue;
+      const ArmHardwareSpec& spec = arm_config.spec(role);
+      const ArmCodec codec(role, &spec, &robot);
+      std::array<double, aloha::kJointsPerArm> rest{};  // powered up in the sleep pose
+      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
+        rest[j] = codec.JointFromCommand(j, spec.safe_pose[j]);
+      }
+      for (aloha::Side side : kSides) {
+        mirrors.push_back(std::make_unique<MirrorArm>(ArmName(role, side), role, &spec, &robot,
+                                                      &DefaultClock(), rest));
+        arms[static_cast<int>(role)][static_cast<int>(side)] = mirrors.back().get();
+      }
+    }
+    spdlog::info("mirror arms: no servos, the goals become the state with a 30 ms lag");
+  } else if (config.bus == BusKind::kEmulated) {
     dxl::EmulatedBusOptions emulated_options;
     emulated_options.wire_timing = config.emulated_wire_timing;
     emulated = std::make_unique<EmulatedRig>(arm_config, robot, with_leaders, emulated_options);
@@ -91,24 +119,27 @@ int RunBridge(const RunConfig& config) {
     paths = PortsIn(arm_config, config.port_dir);
   }
   if (!with_leaders) paths[static_cast<int>(ArmRole::kLeader)] = {"", ""};
-  ArmRig::Options rig_options = config.rig;
-  if (emulated) {
-    // The emulated servos are threads of this process and may wait for a CPU on a loaded
-    // machine, which real servos never do: give them more time before a reply counts as lost.
-    rig_options.bus.timeout_margin_us =
-        std::max<int64_t>(rig_options.bus.timeout_margin_us, 10'000);
+  if (config.bus != BusKind::kMirror) {
+    ArmRig::Options rig_options = config.rig;
+    if (emulated) {
+      // The emulated servos are threads of this process and may wait for a CPU on a loaded
+      // machine, which real servos never do: give them more time before a reply counts as lost.
+      rig_options.bus.timeout_margin_us =
+          std::max<int64_t>(rig_options.bus.timeout_margin_us, 10'000);
+    }
+    rig = std::make_unique<ArmRig>(&arm_config, &robot, paths, rig_options);
+    for (const std::string& warning : rig->warnings()) spdlog::warn("{}", warning);
+    for (ArmRole role : {ArmRole::kFollower, ArmRole::kLeader}) {
+      for (aloha::Side side : kSides) {
+        arms[static_cast<int>(role)][static_cast<int>(side)] = rig->arm(role, side);
+      }
+    }
   }
-  ArmRig rig(&arm_config, &robot, paths, rig_options);
-  for (const std::string& warning : rig.warnings()) spdlog::warn("{}", warning);
 
   LcmNode node(url, "msact-arm-bridge");
   InstallShutdownHandlers();
-  ArmBridge bridge(options, &robot,
-                   {rig.arm(ArmRole::kFollower, aloha::Side::kLeft),
-                    rig.arm(ArmRole::kFollower, aloha::Side::kRight)},
-                   {rig.arm(ArmRole::kLeader, aloha::Side::kLeft),
-                    rig.arm(ArmRole::kLeader, aloha::Side::kRight)},
-                   &node);
+  ArmBridge bridge(options, &robot, arms[static_cast<int>(ArmRole::kFollower)],
+                   arms[static_cast<int>(ArmRole::kLeader)], &node);
   bridge.Start();
   const auto start = std::chrono::steady_clock::now();
   bridge.Run([&] {

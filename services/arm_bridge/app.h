@@ -14,14 +14,17 @@ namespace msact::arm_bridge {
 enum class BusKind {
   kSerial,    ///< U2D2 adapters at the configured device paths
   kEmulated,  ///< emulated servo chains behind pseudo-terminals, in this process
+  kMirror,    ///< no servos: MirrorArm copies the goals into the state with a lag
 };
+/// "serial", "emulated", "mirror". @throws ConfigError for anything else.
+BusKind ParseBusKind(const std::string& text);
 
 /// Everything `msact-arm-bridge run` needs, filled from flags by main.
 struct RunConfig {
   CommonOptions common;
   std::string arm_config;  ///< config/arm_bridge/*.json; empty: ArmBridgeConfig::Aloha()
   BusKind bus = BusKind::kSerial;
-  std::string port_dir;       ///< replace the directory of every configured port with this
+  std::string port_dir;  ///< replace the directory of every configured port with this
   BridgeOptions bridge;
   ArmRig::Options rig;
   bool emulated_wire_timing = true;

@@ -169,6 +169,10 @@ ArmBridgeConfig ArmBridgeConfig::Aloha() {
   return config;
 }
 
+std::string ArmName(ArmRole role, aloha::Side side) {
+  return std::string(side == aloha::Side::kLeft ? "left " : "right ") + ArmRoleName(role);
+}
+
 ArmBridgeConfig ArmBridgeConfig::LoadFile(const std::string& path) {
   std::ifstream file(path);
   if (!file) throw ConfigError(path + ": cannot open arm bridge configuration file");

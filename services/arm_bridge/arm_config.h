@@ -16,6 +16,8 @@ enum class ArmRole {
   kLeader,    ///< WidowX 250 6DOF ("master"): moved by a person during teleop
 };
 const char* ArmRoleName(ArmRole role);
+/// "left follower", "right leader", ...: how logs and status_detail name an arm.
+std::string ArmName(ArmRole role, aloha::Side side);
 
 /// One logical joint and the servo(s) that drive it.
 struct JointServoSpec {

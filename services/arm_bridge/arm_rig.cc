@@ -7,10 +7,6 @@ namespace msact::arm_bridge {
 namespace {
 constexpr std::array<aloha::Side, 2> kSides = {aloha::Side::kLeft, aloha::Side::kRight};
 constexpr std::array<ArmRole, 2> kRoles = {ArmRole::kFollower, ArmRole::kLeader};
-
-std::string ArmName(ArmRole role, aloha::Side side) {
-  return std::string(side == aloha::Side::kLeft ? "left " : "right ") + ArmRoleName(role);
-}
 }  // namespace
 
 ArmRig::ArmRig(const ArmBridgeConfig* config, const RobotConfig* robot,

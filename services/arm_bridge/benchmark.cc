@@ -73,7 +73,7 @@ void BenchBusCycle(const BenchConfig& config, const ArmBridgeConfig& arm_config,
   std::array<DynamixelArm*, 2> arms = {rig.arm(ArmRole::kFollower, aloha::Side::kLeft),
                                        rig.arm(ArmRole::kFollower, aloha::Side::kRight)};
   for (DynamixelArm* arm : arms) {
-    if (!arm->Configure() || !arm->EnableTorque()) {
+    if (!arm->Configure() || !arm->Activate()) {
       std::printf("bus benchmark: %s\n", arm->last_error().c_str());
       return;
     }
@@ -92,7 +92,7 @@ void BenchBusCycle(const BenchConfig& config, const ArmBridgeConfig& arm_config,
       const int64_t t0 = NowNs();
       for (int a = 0; a < parallel; ++a) arms[a]->StartRead();
       for (int a = 0; a < parallel; ++a) failures += arms[a]->FinishRead() ? 0 : 1;
-      for (int a = 0; a < parallel; ++a) arms[a]->WriteGoal(goal);
+      for (int a = 0; a < parallel; ++a) arms[a]->Write(goal);
       cycle_us.push_back(static_cast<float>((NowNs() - t0) / 1000.0));
     }
     const Summary s = Summarise(cycle_us);

@@ -74,8 +74,8 @@ void ArmBridge::Window::Add(double value) {
 double ArmBridge::Window::Percentile(double p) const { return msact::Percentile(values_, p); }
 
 ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
-                     std::array<DynamixelArm*, aloha::kNumArms> followers,
-                     std::array<DynamixelArm*, aloha::kNumArms> leaders, LcmNode* node,
+                     std::array<ArmInterface*, aloha::kNumArms> followers,
+                     std::array<ArmInterface*, aloha::kNumArms> leaders, LcmNode* node,
                      Clock* clock)
     : options_(options),
       robot_(robot),
@@ -85,7 +85,7 @@ ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
       clock_(clock),
       gate_(options.gate, robot),
       chunks_(options.chunks) {
-  for (DynamixelArm* arm : followers_) {
+  for (ArmInterface* arm : followers_) {
     if (arm == nullptr) throw BridgeError("the bridge needs both follower arms");
   }
   if (options_.mode == BridgeMode::kTeleop && (leaders_[0] == nullptr || leaders_[1] == nullptr)) {
@@ -110,15 +110,15 @@ ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
   phase_detail_ = "starting";
 }
 
-std::vector<DynamixelArm*> ArmBridge::ActiveArms() const {
-  std::vector<DynamixelArm*> arms(followers_.begin(), followers_.end());
-  for (DynamixelArm* leader : leaders_) {
+std::vector<ArmInterface*> ArmBridge::ActiveArms() const {
+  std::vector<ArmInterface*> arms(followers_.begin(), followers_.end());
+  for (ArmInterface* leader : leaders_) {
     if (leader != nullptr) arms.push_back(leader);
   }
   return arms;
 }
 
-std::array<double, aloha::kJointsPerArm> ArmBridge::CommandUnits(const DynamixelArm& arm) {
+std::array<double, aloha::kJointsPerArm> ArmBridge::CommandUnits(const ArmInterface& arm) {
   std::array<double, aloha::kJointsPerArm> out = arm.state().joint_rad;
   out[kGripper] = arm.codec().CommandFromJoint(kGripper, out[kGripper]);
   return out;
@@ -135,7 +135,7 @@ JointVector ArmBridge::FollowerCommandUnits() const {
 
 void ArmBridge::ReadArms() {
   // All requests first: each arm has its own adapter, so the buses answer in parallel.
-  const std::vector<DynamixelArm*> arms = ActiveArms();
+  const std::vector<ArmInterface*> arms = ActiveArms();
   std::vector<bool> started(arms.size());
   for (size_t i = 0; i < arms.size(); ++i) started[i] = arms[i]->StartRead();
   for (size_t i = 0; i < arms.size(); ++i) {
@@ -152,7 +152,7 @@ void ArmBridge::RecoverArms() {
   const int64_t now_ns = clock_->MonotonicNs();
   for (int role = 0; role < 2; ++role) {
     for (aloha::Side side : kSides) {
-      DynamixelArm* arm = (role == 0 ? followers_ : leaders_)[static_cast<int>(side)];
+      ArmInterface* arm = (role == 0 ? followers_ : leaders_)[static_cast<int>(side)];
       int64_t& next = next_recovery_ns_[role * 2 + static_cast<int>(side)];
       if (arm == nullptr || !arm->faulted() || now_ns < next) continue;
       bool attempted = false;
@@ -177,7 +177,7 @@ void ArmBridge::RecoverArms() {
         gate_.ResetArm(side, FollowerCommandUnits());
       } else if (options_.mode == BridgeMode::kTeleop) {
         // Leaders are moved by hand: one left stiff is reported, not silently fought.
-        if (!arm->DisableTorque()) {
+        if (!arm->Deactivate()) {
           spdlog::warn("{}: torque off failed after recovery: {}", arm->name(), arm->last_error());
         }
       }
@@ -185,7 +185,7 @@ void ArmBridge::RecoverArms() {
   }
 }
 
-arm_state_t ArmBridge::MakeState(const std::array<DynamixelArm*, aloha::kNumArms>& arms,
+arm_state_t ArmBridge::MakeState(const std::array<ArmInterface*, aloha::kNumArms>& arms,
                                  bool followers) {
   arm_state_t msg;
   msg.utime = arms[0] != nullptr ? arms[0]->state().utime : clock_->NowUtime();
@@ -195,13 +195,13 @@ arm_state_t ArmBridge::MakeState(const std::array<DynamixelArm*, aloha::kNumArms
   msg.velocity.assign(aloha::kNumJoints, 0.0);
   msg.effort.assign(aloha::kNumJoints, 0.0);
   std::string faults;
-  auto note_fault = [&faults](const DynamixelArm* arm) {
+  auto note_fault = [&faults](const ArmInterface* arm) {
     if (arm == nullptr || !arm->faulted()) return;
     if (!faults.empty()) faults += "; ";
     faults += arm->fault();
   };
   for (aloha::Side side : kSides) {
-    const DynamixelArm* arm = arms[static_cast<int>(side)];
+    const ArmInterface* arm = arms[static_cast<int>(side)];
     if (arm == nullptr) continue;
     const ArmState& state = arm->state();
     for (int j = 0; j < aloha::kJointsPerArm; ++j) {
@@ -213,7 +213,7 @@ arm_state_t ArmBridge::MakeState(const std::array<DynamixelArm*, aloha::kNumArms
   }
   // In teleop a dead leader spoils the demonstration as much as a dead follower.
   if (followers && options_.mode == BridgeMode::kTeleop) {
-    for (const DynamixelArm* leader : leaders_) note_fault(leader);
+    for (const ArmInterface* leader : leaders_) note_fault(leader);
   }
   msg.status = arm_state_t::STATUS_OK;
   if (!faults.empty()) {
@@ -263,7 +263,7 @@ void ArmBridge::Tick() {
     // ACT records (arm joints, normalised leader gripper joint).
     JointVector action = gate_.last_goal();
     for (aloha::Side side : kSides) {
-      const DynamixelArm* leader = leaders_[static_cast<int>(side)];
+      const ArmInterface* leader = leaders_[static_cast<int>(side)];
       if (leader->faulted() || !leader->state().valid) continue;  // that side holds
       const auto units = CommandUnits(*leader);
       std::copy(units.begin(), units.end(), action.begin() + First(side));
@@ -332,8 +332,8 @@ void ArmBridge::WriteFollowers(const JointVector& target) {
   last_write_ns_ = now_ns;
   const JointVector goal = gate_.Step(target, fraction);
   for (aloha::Side side : kSides) {
-    DynamixelArm* arm = followers_[static_cast<int>(side)];
-    if (!arm->faulted()) arm->WriteGoal(Slice(goal, side));
+    ArmInterface* arm = followers_[static_cast<int>(side)];
+    if (!arm->faulted()) arm->Write(Slice(goal, side));
   }
   command_pending_ = false;
   ++stats_.goal_writes;
@@ -408,7 +408,7 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
 }
 
 void ArmBridge::MoveSlowly(
-    const std::vector<std::pair<DynamixelArm*, std::array<double, 7>>>& targets,
+    const std::vector<std::pair<ArmInterface*, std::array<double, 7>>>& targets,
     const std::string& what) {
   phase_detail_ = what;
   ReadArms();
@@ -436,13 +436,13 @@ void ArmBridge::MoveSlowly(
     const double s = static_cast<double>(step) / steps;
     const double blend = s * s * (3.0 - 2.0 * s);  // smooth start and stop
     for (size_t i = 0; i < targets.size(); ++i) {
-      DynamixelArm* arm = targets[i].first;
+      ArmInterface* arm = targets[i].first;
       if (arm->faulted()) continue;
       std::array<double, 7> goal{};
       for (int j = 0; j < aloha::kJointsPerArm; ++j) {
         goal[j] = starts[i][j] + blend * (targets[i].second[j] - starts[i][j]);
       }
-      arm->WriteGoal(goal);
+      arm->Write(goal);
     }
   }
   // Let the servos catch up with the last goal before anyone relies on the pose (or turns the
@@ -466,22 +466,22 @@ void ArmBridge::MoveSlowly(
 
 void ArmBridge::Start() {
   node_->SetState(service_heartbeat_t::STATE_STARTING, "configuring the arms");
-  for (DynamixelArm* arm : ActiveArms()) {
+  for (ArmInterface* arm : ActiveArms()) {
     if (!arm->Configure()) throw BridgeError(arm->last_error());
     for (const std::string& warning : arm->warnings()) spdlog::warn("{}", warning);
     if (arm->faulted()) spdlog::error("{}", arm->fault());
   }
   if (options_.mode != BridgeMode::kPassive) {
-    std::vector<DynamixelArm*> powered(followers_.begin(), followers_.end());
+    std::vector<ArmInterface*> powered(followers_.begin(), followers_.end());
     if (options_.mode == BridgeMode::kTeleop)
       powered.insert(powered.end(), leaders_.begin(), leaders_.end());
-    for (DynamixelArm* arm : powered) {
+    for (ArmInterface* arm : powered) {
       if (arm->faulted()) continue;
-      if (!arm->EnableTorque()) throw BridgeError(arm->last_error());
+      if (!arm->Activate()) throw BridgeError(arm->last_error());
     }
     if (options_.ceremonies) {
-      std::vector<std::pair<DynamixelArm*, std::array<double, 7>>> targets;
-      for (DynamixelArm* arm : powered) {
+      std::vector<std::pair<ArmInterface*, std::array<double, 7>>> targets;
+      for (ArmInterface* arm : powered) {
         const int side = arm == followers_[1] || arm == leaders_[1] ? 1 : 0;
         std::array<double, 7> pose = Slice(robot_->start_pose, static_cast<aloha::Side>(side));
         pose[kGripper] = arm->codec().spec().gripper_rest;
@@ -490,8 +490,8 @@ void ArmBridge::Start() {
       MoveSlowly(targets, "moving to the start pose");
     }
     if (options_.mode == BridgeMode::kTeleop) {
-      for (DynamixelArm* leader : leaders_) {  // the operator moves them
-        if (!leader->DisableTorque()) {
+      for (ArmInterface* leader : leaders_) {  // the operator moves them
+        if (!leader->Deactivate()) {
           spdlog::warn("{}: torque off failed: {}", leader->name(), leader->last_error());
         }
       }
@@ -521,33 +521,32 @@ void ArmBridge::Stop() {
   stopping_ = true;
   if (options_.mode == BridgeMode::kPassive) return;
   node_->SetState(service_heartbeat_t::STATE_STOPPING, "moving to the safe pose");
-  std::vector<DynamixelArm*> parked;
-  for (DynamixelArm* arm : followers_) parked.push_back(arm);
+  std::vector<ArmInterface*> parked;
+  for (ArmInterface* arm : followers_) parked.push_back(arm);
   if (options_.park_leaders) {
-    for (DynamixelArm* leader : leaders_) {
-      if (leader != nullptr && !leader->faulted() &&
-          (leader->torque_on() || leader->EnableTorque())) {
+    for (ArmInterface* leader : leaders_) {
+      if (leader != nullptr && !leader->faulted() && (leader->active() || leader->Activate())) {
         parked.push_back(leader);
       }
     }
   }
   if (options_.ceremonies) {
-    std::vector<std::pair<DynamixelArm*, std::array<double, 7>>> targets;
-    for (DynamixelArm* arm : parked) {
-      if (!arm->faulted() && arm->torque_on())
+    std::vector<std::pair<ArmInterface*, std::array<double, 7>>> targets;
+    for (ArmInterface* arm : parked) {
+      if (!arm->faulted() && arm->active())
         targets.emplace_back(arm, arm->codec().spec().safe_pose);
     }
     MoveSlowly(targets, "shutting down: moving to the safe pose");
   }
   if (!options_.torque_off_on_exit) return;
-  for (DynamixelArm* arm : parked) {
+  for (ArmInterface* arm : parked) {
     if (arm->faulted()) {
       spdlog::warn("{} is faulted and was not parked: left holding with torque on", arm->name());
       continue;
     }
     // An arm whose torque could not be turned off is still holding: the operator must know
     // before touching it.
-    if (arm->torque_on() && !arm->DisableTorque()) {
+    if (arm->active() && !arm->Deactivate()) {
       spdlog::error("{}: torque off failed at shutdown, the arm may still hold: {}", arm->name(),
                     arm->last_error());
     }
@@ -581,7 +580,7 @@ void ArmBridge::UpdateMetrics() {
   dxl::BusCounters bus;
   int faulted = 0;
   std::string faults;
-  for (const DynamixelArm* arm : ActiveArms()) {
+  for (const ArmInterface* arm : ActiveArms()) {
     const dxl::BusCounters& c = arm->bus_counters();
     bus.timeouts += c.timeouts;
     bus.crc_errors += c.crc_errors;

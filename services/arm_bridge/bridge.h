@@ -12,8 +12,8 @@
 #include "msact/action_chunk_t.hpp"
 #include "msact/arm_command_t.hpp"
 #include "msact/arm_state_t.hpp"
+#include "services/arm_bridge/arm_interface.h"
 #include "services/arm_bridge/chunk_executor.h"
-#include "services/arm_bridge/dynamixel_arm.h"
 #include "services/arm_control/command_gate.h"
 #include "services/common/channels.h"
 #include "services/common/lcm_node.h"
@@ -90,8 +90,8 @@ class ArmBridge {
  public:
   /// @throws BridgeError for contradicting options (chunks with a key, teleop without leaders).
   ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
-            std::array<DynamixelArm*, aloha::kNumArms> followers,
-            std::array<DynamixelArm*, aloha::kNumArms> leaders, LcmNode* node,
+            std::array<ArmInterface*, aloha::kNumArms> followers,
+            std::array<ArmInterface*, aloha::kNumArms> leaders, LcmNode* node,
             Clock* clock = &DefaultClock());
   ArmBridge(const ArmBridge&) = delete;
   ArmBridge& operator=(const ArmBridge&) = delete;
@@ -118,10 +118,10 @@ class ArmBridge {
   const JointVector& last_goal() const { return gate_.last_goal(); }
 
  private:
-  std::vector<DynamixelArm*> ActiveArms() const;
+  std::vector<ArmInterface*> ActiveArms() const;
   void ReadArms();
   void RecoverArms();
-  arm_state_t MakeState(const std::array<DynamixelArm*, aloha::kNumArms>& arms, bool followers);
+  arm_state_t MakeState(const std::array<ArmInterface*, aloha::kNumArms>& arms, bool followers);
   void PublishStates();
   void OnCommand(const arm_command_t& msg, const ReceiveInfo& info);
   void OnChunk(const action_chunk_t& msg, const ReceiveInfo& info);
@@ -135,15 +135,15 @@ class ArmBridge {
   /// Writes a just-accepted command or chunk at once (unless the last write was too recent).
   void WriteNewInput();
   /// Moves arms to per-arm targets [command units] slowly, reading and publishing as it goes.
-  void MoveSlowly(const std::vector<std::pair<DynamixelArm*, std::array<double, 7>>>& targets,
+  void MoveSlowly(const std::vector<std::pair<ArmInterface*, std::array<double, 7>>>& targets,
                   const std::string& what);
-  static std::array<double, aloha::kJointsPerArm> CommandUnits(const DynamixelArm& arm);
+  static std::array<double, aloha::kJointsPerArm> CommandUnits(const ArmInterface& arm);
   JointVector FollowerCommandUnits() const;
 
   BridgeOptions options_;
   const RobotConfig* robot_;
-  std::array<DynamixelArm*, aloha::kNumArms> followers_;
-  std::array<DynamixelArm*, aloha::kNumArms> leaders_;
+  std::array<ArmInterface*, aloha::kNumArms> followers_;
+  std::array<ArmInterface*, aloha::kNumArms> leaders_;
   LcmNode* node_;
   Clock* clock_;
   arm_control::CommandGate gate_;

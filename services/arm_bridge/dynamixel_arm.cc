@@ -145,7 +145,7 @@ bool DynamixelArm::Configure() {
   return true;
 }
 
-bool DynamixelArm::EnableTorque() {
+bool DynamixelArm::Activate() {
   const dxl::MultiReadResult present =
       bus_->SyncRead(dxl::kStateBlockAddress, dxl::kStateBlockSize, ids_);
   if (!present.all_ok()) {
@@ -167,7 +167,7 @@ bool DynamixelArm::EnableTorque() {
   return true;
 }
 
-bool DynamixelArm::DisableTorque() {
+bool DynamixelArm::Deactivate() {
   const bool ok = WriteEach(a::kTorqueEnable, 0, ids_);
   torque_on_ = false;
   return ok;
@@ -243,7 +243,7 @@ bool DynamixelArm::FinishRead() {
   return true;
 }
 
-bool DynamixelArm::WriteGoal(const std::array<double, aloha::kJointsPerArm>& command) {
+bool DynamixelArm::Write(const std::array<double, aloha::kJointsPerArm>& command) {
   if (faulted() || !torque_on_) return false;
   std::vector<std::pair<uint8_t, std::vector<uint8_t>>> goals;
   for (int j = 0; j < aloha::kJointsPerArm; ++j) {
@@ -268,7 +268,7 @@ bool DynamixelArm::Recover() {
   const bool was_on = torque_on_;
   fault_.clear();
   missed_reads_ = 0;
-  if (!EnableTorque()) {
+  if (!Activate()) {
     SetFault("recovery failed: " + last_error_, false);
     torque_on_ = was_on;
     return false;

@@ -6,20 +6,11 @@
 #include <vector>
 
 #include "services/arm_bridge/arm_config.h"
+#include "services/arm_bridge/arm_interface.h"
 #include "services/arm_bridge/dynamixel_bus.h"
 #include "services/common/clock.h"
 
 namespace msact::arm_bridge {
-
-/// The measured state of one arm in the units of the LCM 7-vector (see ArmCodec).
-struct ArmState {
-  int64_t utime = 0;  ///< [us since epoch] when the sync read went out
-  std::array<double, aloha::kJointsPerArm> position{};   ///< [rad; gripper 0..1]
-  std::array<double, aloha::kJointsPerArm> velocity{};   ///< [rad/s; gripper 1/s]
-  std::array<double, aloha::kJointsPerArm> effort{};     ///< [N m; gripper mA]
-  std::array<double, aloha::kJointsPerArm> joint_rad{};  ///< [rad] servo angles (gripper too)
-  bool valid = false;                                    ///< at least one complete read so far
-};
 
 struct ArmOptions {
   /// Consecutive failed reads (each already retried by the bus) before the arm faults.
@@ -44,55 +35,48 @@ struct ArmOptions {
 ///
 /// The specs, robot config, bus and clock are borrowed and must outlive the arm. Not
 /// thread-safe. Never throws for servo trouble; returns false and sets fault()/last_error().
-class DynamixelArm {
+class DynamixelArm final : public ArmInterface {
  public:
   DynamixelArm(std::string name, ArmRole role, const ArmHardwareSpec* spec,
                const RobotConfig* robot, dxl::DynamixelBus* bus, const ArmOptions& options,
                Clock* clock = &DefaultClock());
-  DynamixelArm(const DynamixelArm&) = delete;
-  DynamixelArm& operator=(const DynamixelArm&) = delete;
 
   /// Pings every servo (shadows included), checks the models, writes the operating modes and the
   /// gripper current limit where they differ (torque goes off only for those servos), reads the
   /// position limits. False with last_error() set when a servo is missing or refuses.
-  bool Configure();
+  bool Configure() override;
   /// Torque on: reads the present positions, makes them the goals, then enables torque.
-  bool EnableTorque();
-  /// Torque off on every servo. False with last_error() set when a servo did not confirm it (it
-  /// may still hold its pose).
-  [[nodiscard]] bool DisableTorque();
+  bool Activate() override;
+  /// Torque off on every servo.
+  [[nodiscard]] bool Deactivate() override;
 
-  bool StartRead();
-  /// Completes the read started by StartRead; updates state() and the fault status. Returns
-  /// true when every servo answered.
-  bool FinishRead();
+  /// One sync read of every servo.
+  bool StartRead() override;
+  bool FinishRead() override;
   bool Read() { return StartRead() && FinishRead(); }
 
-  /// Writes goal positions given in LCM command units [rad; gripper normalised joint 0..1].
-  /// Refused (false) while faulted or with torque off.
-  bool WriteGoal(const std::array<double, aloha::kJointsPerArm>& command);
+  /// One sync write (shadows follow through their Secondary ID).
+  bool Write(const std::array<double, aloha::kJointsPerArm>& command) override;
 
   /// True once a communication fault has cleared for `recover_after_good_reads` reads.
-  bool recoverable() const;
-  /// Re-configures and re-enables torque at the present pose; clears the fault on success.
-  bool Recover();
+  bool recoverable() const override;
+  bool Recover() override;
   /// Reboots the servos with a latched hardware error, then Recover().
-  bool RebootFaultedServos();
+  bool RebootFaultedServos() override;
 
-  const std::string& name() const { return name_; }
-  ArmRole role() const { return role_; }
-  const ArmCodec& codec() const { return codec_; }
-  const ArmState& state() const { return state_; }
-  bool faulted() const { return !fault_.empty(); }
-  bool hardware_fault() const { return hardware_fault_; }
-  const std::string& fault() const { return fault_; }
-  const std::string& last_error() const { return last_error_; }
-  bool torque_on() const { return torque_on_; }
-  /// Model-number mismatches and similar findings of Configure() that do not stop the arm.
-  const std::vector<std::string>& warnings() const { return warnings_; }
+  const std::string& name() const override { return name_; }
+  ArmRole role() const override { return role_; }
+  const ArmCodec& codec() const override { return codec_; }
+  const ArmState& state() const override { return state_; }
+  bool hardware_fault() const override { return hardware_fault_; }
+  const std::string& fault() const override { return fault_; }
+  const std::string& last_error() const override { return last_error_; }
+  bool active() const override { return torque_on_; }
+  /// Model-number mismatches and similar findings of Configure().
+  const std::vector<std::string>& warnings() const override { return warnings_; }
   /// Every physical servo ID, primaries first in joint order, then the shadows.
   const std::vector<uint8_t>& servo_ids() const { return ids_; }
-  const dxl::BusCounters& bus_counters() const { return bus_->counters(); }
+  const dxl::BusCounters& bus_counters() const override { return bus_->counters(); }
 
  private:
   std::string ServoName(uint8_t id) const;

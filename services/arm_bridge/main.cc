@@ -21,8 +21,9 @@ void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::strin
                   "followers), passive (publish only)")
       ->capture_default_str();
   run->add_option("--bus", *bus,
-                  "serial (U2D2 adapters at the configured ports) or emulated "
-                  "(servo chains behind pseudo-terminals, no hardware)")
+                  "serial (U2D2 adapters at the configured ports), emulated (servo chains "
+                  "behind pseudo-terminals, no hardware) or mirror (no servos: the goals "
+                  "become the state)")
       ->capture_default_str();
   run->add_option("--arm-config", config->arm_config,
                   "servo IDs, ports and gripper geometry (config/arm_bridge/aloha.json); default: "
@@ -114,8 +115,7 @@ int main(int argc, char** argv) {
     if (*run) {
       run_config.common = common;
       if (!ParseBridgeMode(mode, &run_config.bridge.mode)) throw ConfigError("--mode: " + mode);
-      if (bus != "serial" && bus != "emulated") throw ConfigError("--bus: serial or emulated");
-      run_config.bus = bus == "emulated" ? BusKind::kEmulated : BusKind::kSerial;
+      run_config.bus = ParseBusKind(bus);
       arm_control::ApplyGateFlags(gate_flags, &run_config.bridge.gate);
       return RunBridge(run_config);
     }

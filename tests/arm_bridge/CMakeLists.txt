@@ -3,6 +3,7 @@ msact_add_test(NAME arm_bridge_unit_test
   SOURCES
     arm_config_test.cc
     chunk_executor_test.cc
+    mirror_arm_test.cc
     protocol2_test.cc
   LIBS msact_arm_bridge
   LABELS arm_bridge)
@@ -19,7 +20,8 @@ msact_add_test(NAME arm_bridge_emulated_test
   LIBS msact_arm_bridge
   LABELS arm_bridge)
 
-# The bridge's loop on emulated arms with in-process LCM: modes and every safety behaviour.
+# The bridge's loop with in-process LCM: every safety behaviour on mirror arms and a fake clock;
+# faults, torque, ceremonies and the modes on emulated Dynamixel chains in real time.
 msact_add_test(NAME arm_bridge_loop_test SOURCES bridge_test.cc LIBS msact_arm_bridge
                LABELS arm_bridge integration)
 

@@ -128,6 +128,17 @@ TEST_F(BridgeProcessTest, EmulatedBusFollowsCommandsAndExitsCleanlyOnSigterm) {
   EXPECT_EQ(WaitExit(bridge, 20.0), 0);
 }
 
+TEST_F(BridgeProcessTest, MirrorBusRunsTheBridgeWithoutServos) {
+  const std::string url = UniqueUrl(3);
+  Listen(url);
+  const pid_t bridge = Spawn(
+      {MSACT_ARM_BRIDGE, "--lcm-url", url, "run", "--bus", "mirror", "--ceremony-speed", "3"});
+  ASSERT_GT(bridge, 0);
+  ExpectTheBridgeFollows();
+  kill(bridge, SIGTERM);
+  EXPECT_EQ(WaitExit(bridge, 20.0), 0);
+}
+
 TEST_F(BridgeProcessTest, SerialBusAgainstAnEmulatorProcessThroughDevicePaths) {
   const std::string url = UniqueUrl(1);
   const std::string dir = testing::TempDir() + "/msact_ports_" + std::to_string(getpid());

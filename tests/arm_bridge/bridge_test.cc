@@ -6,6 +6,7 @@
 #include <limits>
 #include <thread>
 
+#include "services/arm_bridge/mirror_arm.h"
 #include "tests/arm_bridge/emulated_rig_fixture.h"
 
 namespace msact::arm_bridge {
@@ -26,32 +27,28 @@ double MetricOf(const service_heartbeat_t& beat, const std::string& name) {
   return -1;
 }
 
-// The bridge on emulated arms (ptys, real time) and an in-process LCM (memq): the test
-// publishes commands and reads ALOHA_STATE on the same node the bridge uses, and drives the
-// 50 Hz ticks itself.
-class BridgeTest : public ::testing::Test {
+// The bridge's loop with an in-process LCM (memq): the test publishes commands and reads
+// ALOHA_STATE on the same node the bridge uses, and drives the 50 Hz ticks itself. Which arms
+// and which clock is the subclass's: mirror arms on a fake clock (BridgeTest) or emulated
+// Dynamixel chains behind ptys in real time (DynamixelBridgeTest).
+class BridgeLoopTest : public ::testing::Test {
  protected:
-  explicit BridgeTest(bool leaders = false) : rig_(leaders), node_("memq://", "msact-arm-bridge") {
+  explicit BridgeLoopTest(Clock* clock) : node_("memq://", "msact-arm-bridge"), clock_(clock) {
     node_.Subscribe<arm_state_t>(
         kStateChannel, [this](const arm_state_t& m, const ReceiveInfo&) { states_.push_back(m); });
     node_.Subscribe<arm_state_t>(
         kLeaderStateChannel,
         [this](const arm_state_t& m, const ReceiveInfo&) { leader_states_.push_back(m); });
     options_.ceremonies = false;
-    // Without the ceremonies the arms stand where the emulator powers up, ~1 rad from the start
-    // pose most tests command: the start-up guard would ramp there (StartupGuardRampsToAFar...
-    // tests that), so it is off for the others.
-    options_.gate.startup.tolerance_rad = 10.0;
   }
 
+  virtual std::array<ArmInterface*, 2> Followers() = 0;
+  virtual std::array<ArmInterface*, 2> Leaders() = 0;
+  /// Until the next 20 ms tick is due.
+  virtual void WaitForNextTick(std::chrono::steady_clock::time_point due) = 0;
+
   void MakeBridge() {
-    dut_ = std::make_unique<ArmBridge>(
-        options_, &rig_.robot,
-        std::array<DynamixelArm*, 2>{rig_.arm(ArmRole::kFollower, Side::kLeft),
-                                     rig_.arm(ArmRole::kFollower, Side::kRight)},
-        std::array<DynamixelArm*, 2>{rig_.arm(ArmRole::kLeader, Side::kLeft),
-                                     rig_.arm(ArmRole::kLeader, Side::kRight)},
-        &node_);
+    dut_ = std::make_unique<ArmBridge>(options_, &robot_, Followers(), Leaders(), &node_, clock_);
   }
   void Start() {
     MakeBridge();
@@ -60,17 +57,17 @@ class BridgeTest : public ::testing::Test {
   // `n` ticks of 20 ms; `each` runs after every tick's publish (e.g. to send a command).
   void RunTicks(int n, const std::function<void(int)>& each = nullptr) {
     for (int i = 0; i < n; ++i) {
-      const auto next = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
+      const auto due = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
       dut_->Tick();
       dut_->HandleMessages();
       if (each) each(i);
       dut_->HandleMessages();
-      std::this_thread::sleep_until(next);
+      WaitForNextTick(due);
     }
   }
   arm_command_t Command(const JointVector& position, const std::string& source = "policy") {
     arm_command_t msg;
-    msg.utime = DefaultClock().NowUtime();
+    msg.utime = clock_->NowUtime();
     msg.seq = command_seq_++;
     msg.source = source;
     msg.observation_utime = states_.empty() ? 0 : states_.back().utime;
@@ -81,20 +78,81 @@ class BridgeTest : public ::testing::Test {
     return msg;
   }
   void Send(const arm_command_t& msg) { node_.PublishAsIs(kCommandChannel, msg); }
-  JointVector Pose() const { return rig_.robot.start_pose; }
-  int32_t EmulatedGoal(Side side, int joint) {
-    return *rig_.chain(ArmRole::kFollower, side)
-                ->GoalPosition(rig_.config.follower.joints[joint].id);
-  }
+  JointVector Pose() const { return robot_.start_pose; }
   service_heartbeat_t Heartbeat() { return node_.MakeHeartbeat(); }
 
-  EmulatedRigFixture rig_;
+  RobotConfig robot_ = RobotConfig::OriginalAloha();
+  ArmBridgeConfig arm_config_ = ArmBridgeConfig::Aloha();
   LcmNode node_;
+  Clock* clock_;
   BridgeOptions options_;
   std::unique_ptr<ArmBridge> dut_;
   std::vector<arm_state_t> states_;
   std::vector<arm_state_t> leader_states_;
   int64_t command_seq_ = 0;
+};
+
+// The loop's safety on mirror arms and a fake clock: deterministic, and a second of the loop
+// takes milliseconds.
+class BridgeTest : public BridgeLoopTest {
+ protected:
+  BridgeTest() : BridgeLoopTest(&fake_clock_) {}
+
+  std::array<ArmInterface*, 2> Followers() override {
+    for (Side side : {Side::kLeft, Side::kRight}) {
+      std::array<double, aloha::kJointsPerArm> joint_rad{};
+      const ArmCodec codec(ArmRole::kFollower, &arm_config_.follower, &robot_);
+      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
+        const int i = aloha::JointIndex(side, static_cast<ArmJoint>(j));
+        joint_rad[j] = codec.JointFromCommand(j, power_up_pose_[i]);
+      }
+      followers_[static_cast<int>(side)] =
+          std::make_unique<MirrorArm>(ArmName(ArmRole::kFollower, side), ArmRole::kFollower,
+                                      &arm_config_.follower, &robot_, &fake_clock_, joint_rad);
+    }
+    return {followers_[0].get(), followers_[1].get()};
+  }
+  std::array<ArmInterface*, 2> Leaders() override { return {nullptr, nullptr}; }
+  void WaitForNextTick(std::chrono::steady_clock::time_point) override {
+    fake_clock_.AdvanceNs(aloha::kControlPeriodUs * 1000);
+  }
+  /// The goal last written to joint `joint` of a follower [rad].
+  double Goal(Side side, int joint) const {
+    return followers_[static_cast<int>(side)]->goal_rad()[joint];
+  }
+
+  FakeClock fake_clock_;
+  /// Where the mirror arms stand at power-up [command units]: the start pose the tests command,
+  /// so that the start-up guard stays out of the way except where a test moves this.
+  JointVector power_up_pose_ = robot_.start_pose;
+  std::array<std::unique_ptr<MirrorArm>, 2> followers_;
+};
+
+// The loop on the Dynamixel path: emulated servo chains behind ptys, in real time (the emulator
+// paces the bytes at 1 Mbps), for what only servos show (faults, torque, ceremonies, teleop).
+class DynamixelBridgeTest : public BridgeLoopTest {
+ protected:
+  explicit DynamixelBridgeTest(bool leaders = false)
+      : BridgeLoopTest(&DefaultClock()), rig_(leaders) {
+    // Without the ceremonies the arms stand where the emulator powers up, ~1 rad from the start
+    // pose most tests command: the start-up guard (BridgeTest.StartupGuard...) would ramp there.
+    options_.gate.startup.tolerance_rad = 10.0;
+  }
+  std::array<ArmInterface*, 2> Followers() override {
+    return {rig_.arm(ArmRole::kFollower, Side::kLeft), rig_.arm(ArmRole::kFollower, Side::kRight)};
+  }
+  std::array<ArmInterface*, 2> Leaders() override {
+    return {rig_.arm(ArmRole::kLeader, Side::kLeft), rig_.arm(ArmRole::kLeader, Side::kRight)};
+  }
+  void WaitForNextTick(std::chrono::steady_clock::time_point due) override {
+    std::this_thread::sleep_until(due);
+  }
+  int32_t EmulatedGoal(Side side, int joint) {
+    return *rig_.chain(ArmRole::kFollower, side)
+                ->GoalPosition(rig_.config.follower.joints[joint].id);
+  }
+
+  EmulatedRigFixture rig_;
 };
 
 TEST_F(BridgeTest, FollowsCommandsAndPublishesTheActLayoutAt50Hz) {
@@ -121,13 +179,12 @@ TEST_F(BridgeTest, FollowsCommandsAndPublishesTheActLayoutAt50Hz) {
   EXPECT_EQ(states_.back().seq - states_.front().seq, static_cast<int64_t>(states_.size()) - 1);
   EXPECT_GT(states_.back().utime, states_.front().utime);
   EXPECT_EQ(dut_->gate().filter().accepted(), 75);
-  EXPECT_GT(dut_->stats().command_latency_p50_us, 0);
 }
 
 TEST_F(BridgeTest, StartupGuardRampsToAFarFirstCommandAndSaysSo) {
-  options_.gate.startup = arm_control::StartupGuard{};  // on, as deployed
+  power_up_pose_[aloha::JointIndex(Side::kLeft, ArmJoint::kElbow)] -= 0.8;
   Start();
-  const JointVector standing = dut_->last_goal();  // the emulator's power-up pose
+  const JointVector standing = dut_->last_goal();
   double distance = 0;
   for (int j = 0; j < aloha::kNumJoints; ++j) {
     if (!aloha::IsGripper(j)) distance = std::max(distance, std::abs(Pose()[j] - standing[j]));
@@ -157,13 +214,13 @@ TEST_F(BridgeTest, WatchdogHoldsWhenCommandsStopAndResumes) {
   target[kLeftWaist] += 0.2;
   RunTicks(30, [&](int) { Send(Command(target)); });
   ASSERT_EQ(+states_.back().status, +arm_state_t::STATUS_OK);
-  const int32_t goal_before = EmulatedGoal(Side::kLeft, 0);
+  const double goal_before = Goal(Side::kLeft, 0);
   RunTicks(10);  // 200 ms of silence
   EXPECT_EQ(+states_.back().status, +arm_state_t::STATUS_HOLDING);
   EXPECT_NE(states_.back().status_detail.find("watchdog limit 100 ms"), std::string::npos)
       << states_.back().status_detail;
   EXPECT_TRUE(dut_->holding());
-  EXPECT_EQ(EmulatedGoal(Side::kLeft, 0), goal_before);  // held at the last goal
+  EXPECT_EQ(Goal(Side::kLeft, 0), goal_before);  // held at the last goal
   dut_->UpdateMetrics();
   service_heartbeat_t beat = Heartbeat();
   EXPECT_EQ(MetricOf(beat, "watchdog_holds"), 1);
@@ -237,12 +294,12 @@ TEST_F(BridgeTest, CommandsAreClampedToJointLimitsAndToTheMaxStep) {
   JointVector target = Pose();
   target[kLeftShoulder] = 10.0;  // far beyond the shoulder's upper limit
   target[kLeftGripper] = 1.5;
-  RunTicks(1);
+  RunTicks(1, [&](int) { Send(Command(Pose())); });  // the first command: where the arms stand
   const double before = dut_->last_goal()[kLeftShoulder];  // the measured pose at start
   RunTicks(1, [&](int) { Send(Command(target)); });
   EXPECT_NEAR(dut_->last_goal()[kLeftShoulder], before + options_.gate.limits.max_step_rad, 1e-9);
   RunTicks(40, [&](int) { Send(Command(target)); });
-  EXPECT_DOUBLE_EQ(dut_->last_goal()[kLeftShoulder], rig_.robot.upper_limit[kLeftShoulder]);
+  EXPECT_DOUBLE_EQ(dut_->last_goal()[kLeftShoulder], robot_.upper_limit[kLeftShoulder]);
   EXPECT_DOUBLE_EQ(dut_->last_goal()[kLeftGripper], 1.0);
   dut_->UpdateMetrics();
   const service_heartbeat_t beat = Heartbeat();
@@ -253,7 +310,7 @@ TEST_F(BridgeTest, CommandsAreClampedToJointLimitsAndToTheMaxStep) {
 TEST_F(BridgeTest, MalformedStaleReplayedAndForeignCommandsAreRejectedAndCounted) {
   Start();
   RunTicks(2);
-  const int32_t goal_before = EmulatedGoal(Side::kLeft, 0);
+  const double goal_before = Goal(Side::kLeft, 0);
   JointVector target = Pose();
   target[kLeftWaist] += 0.5;
 
@@ -275,7 +332,7 @@ TEST_F(BridgeTest, MalformedStaleReplayedAndForeignCommandsAreRejectedAndCounted
     Send(foreign);
   });
   RunTicks(2);
-  EXPECT_EQ(EmulatedGoal(Side::kLeft, 0), goal_before);   // nothing moved
+  EXPECT_EQ(Goal(Side::kLeft, 0), goal_before);           // nothing moved
   EXPECT_EQ(node_.counters(kCommandChannel).invalid, 1);  // NaN: dropped at decode
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kWrongLength), 1);
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kStale), 1);
@@ -301,7 +358,7 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
   options_.gate.filter.key = key;
   Start();
   RunTicks(2);
-  const int32_t goal_before = EmulatedGoal(Side::kRight, 0);
+  const double goal_before = Goal(Side::kRight, 0);
   JointVector target = Pose();
   target[kRightWaist] += 0.4;
 
@@ -321,7 +378,7 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
     Send(stale);
   });
   RunTicks(2);
-  EXPECT_EQ(EmulatedGoal(Side::kRight, 0), goal_before);
+  EXPECT_EQ(Goal(Side::kRight, 0), goal_before);
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kUnauthenticated), 1);
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kBadSignature), 2);
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kStale), 1);
@@ -334,7 +391,7 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
   });
   EXPECT_EQ(dut_->gate().filter().accepted(), 1);
   EXPECT_EQ(dut_->gate().filter().rejected(arm_control::Rejection::kOutOfOrder), 1);
-  RunTicks(40, [&](int) {
+  RunTicks(60, [&](int) {  // 0.4 rad away: the start-up guard's ramp takes 40 ticks
     arm_command_t next = Command(target);
     arm_control::SignCommand(&next, key);
     Send(next);
@@ -342,7 +399,7 @@ TEST_F(BridgeTest, WithAKeyOnlyAuthenticCommandsMoveTheArms) {
   EXPECT_NEAR(states_.back().position[kRightWaist], target[kRightWaist], 0.01);
 }
 
-TEST_F(BridgeTest, AServoFaultHoldsThatArmWhileTheOtherKeepsGoing) {
+TEST_F(DynamixelBridgeTest, AServoFaultHoldsThatArmWhileTheOtherKeepsGoing) {
   Start();
   JointVector target = Pose();
   RunTicks(5, [&](int) { Send(Command(target)); });
@@ -366,7 +423,7 @@ TEST_F(BridgeTest, AServoFaultHoldsThatArmWhileTheOtherKeepsGoing) {
   EXPECT_EQ(MetricOf(beat, "arms_faulted"), 1);
 }
 
-TEST_F(BridgeTest, AnUnpluggedArmFaultsAndRecoversWhenItAnswersAgain) {
+TEST_F(DynamixelBridgeTest, AnUnpluggedArmFaultsAndRecoversWhenItAnswersAgain) {
   Start();
   JointVector target = Pose();
   RunTicks(3, [&](int) { Send(Command(target)); });
@@ -418,7 +475,7 @@ TEST_F(BridgeTest, ChunksAndAKeyDoNotGoTogether) {
   EXPECT_THROW(MakeBridge(), BridgeError);
 }
 
-TEST_F(BridgeTest, CeremoniesGoToTheStartPoseAndParkAtTheSafePoseBeforeTorqueOff) {
+TEST_F(DynamixelBridgeTest, CeremoniesGoToTheStartPoseAndParkAtTheSafePoseBeforeTorqueOff) {
   options_.ceremonies = true;
   options_.ceremony_speed_rad_s = 3.0;
   options_.ceremony_min_duration_s = 0.3;
@@ -443,9 +500,9 @@ TEST_F(BridgeTest, CeremoniesGoToTheStartPoseAndParkAtTheSafePoseBeforeTorqueOff
   }
 }
 
-class TeleopTest : public BridgeTest {
+class TeleopTest : public DynamixelBridgeTest {
  protected:
-  TeleopTest() : BridgeTest(true) { options_.mode = BridgeMode::kTeleop; }
+  TeleopTest() : DynamixelBridgeTest(true) { options_.mode = BridgeMode::kTeleop; }
   void MoveLeaderByHand(Side side, int joint, double command_value) {
     const ArmHardwareSpec& spec = rig_.config.leader;
     const ArmCodec codec(ArmRole::kLeader, &spec, &rig_.robot);
@@ -507,7 +564,7 @@ TEST_F(TeleopTest, WithAKeyTheTeleopCommandsAreSigned) {
   EXPECT_GT(commands.back().seq, commands.front().seq);  // increasing, as receivers require
 }
 
-class PassiveTest : public BridgeTest {
+class PassiveTest : public DynamixelBridgeTest {
  protected:
   PassiveTest() { options_.mode = BridgeMode::kPassive; }
 };

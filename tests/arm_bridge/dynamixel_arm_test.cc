@@ -53,7 +53,7 @@ TEST_F(DynamixelArmTest, ConfigureSetsModesAndTheGripperCurrentLimit) {
 TEST_F(DynamixelArmTest, TorqueOnHoldsThePresentPoseWithoutAJump) {
   ASSERT_TRUE(dut().Configure());
   const int32_t before = *chain().PresentPosition(2);
-  ASSERT_TRUE(dut().EnableTorque()) << dut().last_error();
+  ASSERT_TRUE(dut().Activate()) << dut().last_error();
   for (uint8_t id = 1; id <= 9; ++id) EXPECT_TRUE(*chain().TorqueEnabled(id)) << int(id);
   EXPECT_EQ(*chain().GoalPosition(2), before);
   EXPECT_EQ(*chain().GoalPosition(3), *chain().PresentPosition(3));
@@ -76,9 +76,9 @@ TEST_F(DynamixelArmTest, ReadsAllSevenJointsInLcmUnits) {
 
 TEST_F(DynamixelArmTest, GoalsMoveJointsShadowsAndTheGripper) {
   ASSERT_TRUE(dut().Configure());
-  ASSERT_TRUE(dut().EnableTorque());
+  ASSERT_TRUE(dut().Activate());
   std::array<double, 7> goal = {0.3, -0.5, 0.9, 0.1, -0.2, 0.4, 1.0};
-  ASSERT_TRUE(dut().WriteGoal(goal));
+  ASSERT_TRUE(dut().Write(goal));
   ReadFor(1500);
   const ArmState& state = dut().state();
   for (int j = 0; j < kGripper; ++j) EXPECT_NEAR(state.position[j], goal[j], 3e-3) << j;
@@ -92,14 +92,14 @@ TEST_F(DynamixelArmTest, GoalsMoveJointsShadowsAndTheGripper) {
 
 TEST_F(DynamixelArmTest, AGripperOverloadFaultsTheArmInWords) {
   ASSERT_TRUE(dut().Configure());
-  ASSERT_TRUE(dut().EnableTorque());
+  ASSERT_TRUE(dut().Activate());
   chain().LatchHardwareError(9, dxl::hardware_error::kOverload);
   dut().Read();
   ASSERT_TRUE(dut().faulted());
   EXPECT_TRUE(dut().hardware_fault());
   EXPECT_NE(dut().fault().find("gripper (ID 9)"), std::string::npos) << dut().fault();
   EXPECT_NE(dut().fault().find("overload"), std::string::npos) << dut().fault();
-  EXPECT_FALSE(dut().WriteGoal({0, 0, 0, 0, 0, 0, 0.5}));  // holds: no more goals
+  EXPECT_FALSE(dut().Write({0, 0, 0, 0, 0, 0, 0.5}));  // holds: no more goals
   EXPECT_FALSE(dut().recoverable());
   ASSERT_TRUE(dut().RebootFaultedServos()) << dut().last_error();
   EXPECT_FALSE(dut().faulted());
@@ -108,7 +108,7 @@ TEST_F(DynamixelArmTest, AGripperOverloadFaultsTheArmInWords) {
 
 TEST_F(DynamixelArmTest, AnUnpluggedShadowFaultsAfterMissedReadsAndRecoversWhenBack) {
   ASSERT_TRUE(dut().Configure());
-  ASSERT_TRUE(dut().EnableTorque());
+  ASSERT_TRUE(dut().Activate());
   chain().Unplug(3);
   EXPECT_FALSE(dut().Read());
   EXPECT_FALSE(dut().faulted());  // one missed read is not a fault yet
@@ -144,11 +144,11 @@ TEST_F(DynamixelArmTest, AMissingServoStopsConfigureWithItsName) {
 
 TEST_F(DynamixelArmTest, AShadowThatDisagreesIsAFault) {
   ASSERT_TRUE(dut().Configure());
-  ASSERT_TRUE(dut().EnableTorque());
+  ASSERT_TRUE(dut().Activate());
   chain().SetObstacle(5, *chain().PresentPosition(5));  // the elbow shadow is stuck
   std::array<double, 7> goal = CommandOf(dut());
   goal[2] += 0.6;  // ~390 ticks
-  dut().WriteGoal(goal);
+  dut().Write(goal);
   ReadFor(600);
   ASSERT_TRUE(dut().faulted());
   EXPECT_NE(dut().fault().find("elbow shadow (ID 5)"), std::string::npos) << dut().fault();
