@@ -9,6 +9,8 @@ option(MSACT_BUILD_POLICY "MSACT model, training and policy service (needs LibTo
 option(MSACT_BUILD_SIM "MuJoCo simulator service (needs MuJoCo 2.2 + EGL)" ON)
 option(MSACT_BUILD_TESTS "GoogleTest unit and integration tests" ON)
 option(MSACT_WERROR "Treat warnings in project code as errors" ON)
+set(MSACT_SANITIZE "" CACHE STRING
+    "Sanitizers for all code built here: address,undefined or thread (deploy/check)")
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -19,6 +21,15 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+if(MSACT_SANITIZE)
+  add_compile_options(-fsanitize=${MSACT_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${MSACT_SANITIZE})
+  if(MSACT_SANITIZE MATCHES "undefined")
+    # Undefined behaviour fails the test that shows it, instead of a line in its log.
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
 endif()
 
 find_program(CCACHE_PROGRAM ccache)
@@ -48,8 +59,9 @@ if(MSACT_BUILD_SERVICES)
   add_subdirectory(lcmtypes)
   add_subdirectory(services/common)
 endif()
-if(MSACT_BUILD_SERVICES AND MSACT_BUILD_POLICY)
-  # The service runtime first: msact-policy (services/policy) links it when it exists.
+if(MSACT_BUILD_SERVICES)
+  # The service runtime first: msact-policy (services/policy) links it when it exists. Its
+  # LibTorch half (the engine) only with MSACT_BUILD_POLICY.
   add_subdirectory(services/policy/runtime)
 endif()
 if(MSACT_BUILD_POLICY AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/services/policy/CMakeLists.txt")

@@ -3,6 +3,10 @@
 # `ctest -j` runs them in parallel.
 function(msact_add_test)
   cmake_parse_arguments(ARG "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_LABELS)
+    # ctest -L <service> must find every test of a service.
+    message(FATAL_ERROR "msact_add_test(${ARG_NAME}): LABELS must name the service it tests")
+  endif()
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
                                             msact_project_options)

@@ -147,7 +147,7 @@ int RunOne(const BenchOptions& options, OutputEncoding encoding, const std::stri
   std::vector<CameraReport> reports;
   for (size_t i = 0; i < config.cameras.size(); ++i) reports.push_back(service->Report(i));
   const RateLoopStats loop = service->loop_stats();
-  service.reset();  // joins the capture threads
+  service.reset();                                        // joins the capture threads
   clock.SleepUntilNs(clock.MonotonicNs() + 500'000'000);  // let the last frames arrive
   stop_subscriber = true;
   subscriber_thread.join();
@@ -158,12 +158,10 @@ int RunOne(const BenchOptions& options, OutputEncoding encoding, const std::stri
   out << "\n== " << ToString(encoding)
       << (encoding == OutputEncoding::kJpeg ? " q" + std::to_string(options.jpeg_quality) : "")
       << ", " << options.num_cameras << " pattern cameras " << options.height_px << "x"
-      << options.width_px << " @ " << options.rate_hz << " Hz, "
-      << elapsed_ns * 1e-9 << " s ==\n";
-  std::snprintf(line, sizeof(line),
-                "%-11s %9s %8s %8s %9s %8s %8s %6s %15s %15s %15s %9s\n", "camera", "published",
-                "received", "dev_gaps", "svc_drops", "lcm_lost", "idx_gaps", "cpu%",
-                "encode_ms mean/max", "c2pub_ms p50/p99", "c2recv_ms p50/p99", "KB/frame");
+      << options.width_px << " @ " << options.rate_hz << " Hz, " << elapsed_ns * 1e-9 << " s ==\n";
+  std::snprintf(line, sizeof(line), "%-11s %9s %8s %8s %9s %8s %8s %6s %15s %15s %15s %9s\n",
+                "camera", "published", "received", "dev_gaps", "svc_drops", "lcm_lost", "idx_gaps",
+                "cpu%", "encode_ms mean/max", "c2pub_ms p50/p99", "c2recv_ms p50/p99", "KB/frame");
   out << line;
   int64_t total_lost = 0;
   for (size_t i = 0; i < reports.size(); ++i) {
@@ -187,12 +185,11 @@ int RunOne(const BenchOptions& options, OutputEncoding encoding, const std::stri
                   r.name.c_str(), static_cast<long long>(r.published),
                   static_cast<long long>(rx.frames),
                   static_cast<long long>(r.capture.device_gap_frames),
-                  static_cast<long long>(r.service_drop_frames()),
-                  static_cast<long long>(lcm_lost), static_cast<long long>(rx.frame_gaps),
-                  pct(r.capture.cpu_ns - cpu_start[i]), Ms(encode_mean), Ms(encode_max),
-                  Ms(Percentile(tx.latency_us, 50)), Ms(Percentile(tx.latency_us, 99)),
-                  Ms(Percentile(rx.latency_us, 50)), Ms(Percentile(rx.latency_us, 99)),
-                  frame_kb);
+                  static_cast<long long>(r.service_drop_frames()), static_cast<long long>(lcm_lost),
+                  static_cast<long long>(rx.frame_gaps), pct(r.capture.cpu_ns - cpu_start[i]),
+                  Ms(encode_mean), Ms(encode_max), Ms(Percentile(tx.latency_us, 50)),
+                  Ms(Percentile(tx.latency_us, 99)), Ms(Percentile(rx.latency_us, 50)),
+                  Ms(Percentile(rx.latency_us, 99)), frame_kb);
     out << line;
   }
   out << "frames lost in total (device gaps + service drops + LCM): " << total_lost
@@ -213,16 +210,15 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     out << "bench: --cameras must be 1..4 and --duration-s positive\n";
     return 1;
   }
-  const std::string url =
-      !options.lcm_url.empty()
-          ? options.lcm_url
-          : "udpm://239.255.76.67:" + std::to_string(30000 + getpid() % 10000) +
-                "?ttl=0&recv_buf_size=16777216";
+  const std::string url = !options.lcm_url.empty()
+                              ? options.lcm_url
+                              : "udpm://239.255.76.67:" + std::to_string(30000 + getpid() % 10000) +
+                                    "?ttl=0&recv_buf_size=16777216";
   out << "msact-camera bench: LCM " << url << "\n"
       << "kernel: net.core.rmem_max = " << ReadProcValue("/proc/sys/net/core/rmem_max")
       << " bytes (deploy/setup-network sets 16777216; a smaller limit caps recv_buf_size)\n"
-      << "capture-thread cpu% includes rendering the test pattern: "
-      << PatternRenderMs(options) << " ms/frame, which a real camera does not cost\n";
+      << "capture-thread cpu% includes rendering the test pattern: " << PatternRenderMs(options)
+      << " ms/frame, which a real camera does not cost\n";
   int status = 0;
   for (OutputEncoding encoding : options.encodings) {
     status = std::max(status, RunOne(options, encoding, url, out));

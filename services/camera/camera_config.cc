@@ -70,10 +70,10 @@ CameraConfig CameraFromJson(const json& node, const std::string& where, double r
   camera.frame_rate_hz = rate_hz;
   Get(node, "name", where, &camera.name);
   const std::string named = camera.name.empty() ? where : where + " (camera " + camera.name + ")";
-  RejectUnknownKeys(node,
-                    {"name", "source", "path", "width_px", "height_px", "frame_rate_hz",
-                     "request_mjpeg", "loop"},
-                    named);
+  RejectUnknownKeys(
+      node,
+      {"name", "source", "path", "width_px", "height_px", "frame_rate_hz", "request_mjpeg", "loop"},
+      named);
   std::string source = "pattern";
   Get(node, "source", named, &source);
   camera.source = ParseSourceKind(source, named);
@@ -96,8 +96,7 @@ CameraServiceConfig LoadCameraConfigFile(const std::string& path) {
   return CameraConfigFromJson(text.str(), path);
 }
 
-CameraServiceConfig CameraConfigFromJson(const std::string& json_text,
-                                         const std::string& origin) {
+CameraServiceConfig CameraConfigFromJson(const std::string& json_text, const std::string& origin) {
   json root;
   try {
     root = json::parse(json_text);
@@ -107,8 +106,7 @@ CameraServiceConfig CameraConfigFromJson(const std::string& json_text,
   if (!root.is_object()) throw CameraConfigError(origin + ": the top level must be an object");
   RejectUnknownKeys(root,
                     {"rate_hz", "encoding", "jpeg_quality", "stall_timeout_ms",
-                     "reopen_min_delay_ms", "reopen_max_delay_ms", "startup_timeout_ms",
-                     "cameras"},
+                     "reopen_min_delay_ms", "reopen_max_delay_ms", "startup_timeout_ms", "cameras"},
                     origin);
   CameraServiceConfig config;
   Get(root, "rate_hz", origin, &config.rate_hz);
@@ -125,9 +123,8 @@ CameraServiceConfig CameraConfigFromJson(const std::string& json_text,
     throw CameraConfigError(origin + ": 'cameras' must be an array of cameras");
   }
   for (size_t i = 0; i < cameras->size(); ++i) {
-    config.cameras.push_back(CameraFromJson((*cameras)[i],
-                                            origin + ": cameras[" + std::to_string(i) + "]",
-                                            config.rate_hz));
+    config.cameras.push_back(CameraFromJson(
+        (*cameras)[i], origin + ": cameras[" + std::to_string(i) + "]", config.rate_hz));
   }
   return config;
 }
@@ -187,8 +184,7 @@ void ValidateConfig(const CameraServiceConfig& config) {
   for (const CameraConfig& camera : config.cameras) {
     const std::string where = "camera '" + camera.name + "'";
     if (std::find(known.begin(), known.end(), camera.name) == known.end()) {
-      throw CameraConfigError(where + " is not a camera of the rig (" + KnownCameraNames() +
-                              ")");
+      throw CameraConfigError(where + " is not a camera of the rig (" + KnownCameraNames() + ")");
     }
     if (!names.insert(camera.name).second) {
       throw CameraConfigError(where + " is configured twice");
@@ -200,8 +196,7 @@ void ValidateConfig(const CameraServiceConfig& config) {
       }
     }
     const int min_width = camera.source == SourceKind::kPattern ? kMinPatternWidthPx : kMinSidePx;
-    const int min_height =
-        camera.source == SourceKind::kPattern ? kMinPatternHeightPx : kMinSidePx;
+    const int min_height = camera.source == SourceKind::kPattern ? kMinPatternHeightPx : kMinSidePx;
     if (camera.width_px < min_width || camera.height_px < min_height ||
         camera.width_px > MessageLimits::kMaxImageSidePx ||
         camera.height_px > MessageLimits::kMaxImageSidePx) {

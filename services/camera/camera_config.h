@@ -47,11 +47,11 @@ struct CameraServiceConfig {
   std::vector<CameraConfig> cameras;
   double rate_hz = aloha::kControlRateHz;  ///< publish loop rate
   OutputEncoding encoding = OutputEncoding::kJpeg;
-  int jpeg_quality = 90;                   ///< 1..100, for frames the service encodes
-  int64_t stall_timeout_us = 500'000;      ///< no frame for this long: the camera is stalled
-  int64_t reopen_min_delay_us = 250'000;   ///< first re-open attempt after a failure
-  int64_t reopen_max_delay_us = 4'000'000; ///< the re-open delay doubles up to this
-  int64_t startup_timeout_us = 3'000'000;  ///< every camera must deliver a frame within this
+  int jpeg_quality = 90;                    ///< 1..100, for frames the service encodes
+  int64_t stall_timeout_us = 500'000;       ///< no frame for this long: the camera is stalled
+  int64_t reopen_min_delay_us = 250'000;    ///< first re-open attempt after a failure
+  int64_t reopen_max_delay_us = 4'000'000;  ///< the re-open delay doubles up to this
+  int64_t startup_timeout_us = 3'000'000;   ///< every camera must deliver a frame within this
 };
 
 /// Reads a JSON camera file (see config/camera/*.json). Top-level keys: rate_hz, encoding

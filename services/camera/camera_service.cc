@@ -191,9 +191,9 @@ void CameraService::UpdateMetrics(int64_t now_ns) {
     node_->SetMetric(name + ".latency_us_p50", w.latency_us_p50);
     node_->SetMetric(name + ".latency_us_p99", w.latency_us_p99);
     node_->SetMetric(name + ".frame_bytes_mean", w.frame_bytes_mean);
-    node_->SetMetric(name + ".cpu_percent",
-                     100.0 * static_cast<double>(c.cpu_ns - camera.last_cpu_ns) /
-                         static_cast<double>(window_ns));
+    node_->SetMetric(name + ".cpu_percent", 100.0 *
+                                                static_cast<double>(c.cpu_ns - camera.last_cpu_ns) /
+                                                static_cast<double>(window_ns));
     camera.last_cpu_ns = c.cpu_ns;
     node_->SetMetric(name + ".stalled", camera.stalled ? 1.0 : 0.0);
     node_->SetMetric(name + ".since_frame_ms",
@@ -210,9 +210,9 @@ void CameraService::UpdateMetrics(int64_t now_ns) {
   node_->SetMetric("publish_overruns", static_cast<double>(loop.overruns));
   node_->SetMetric("publish_jitter_us_p99", loop.p99_abs_jitter_us);
   if (node_->state() != service_heartbeat_t::STATE_STOPPING) {
-    node_->SetState(detail.empty() ? service_heartbeat_t::STATE_RUNNING
-                                   : service_heartbeat_t::STATE_DEGRADED,
-                    detail);
+    node_->SetState(
+        detail.empty() ? service_heartbeat_t::STATE_RUNNING : service_heartbeat_t::STATE_DEGRADED,
+        detail);
   }
 }
 

@@ -30,7 +30,7 @@ struct PublishRecord {
 struct CameraReport {
   std::string name;
   int64_t published = 0;
-  int64_t publish_failures = 0;  ///< LCM refused to send (counted as service drops)
+  int64_t publish_failures = 0;          ///< LCM refused to send (counted as service drops)
   int64_t overwritten_before_start = 0;  ///< replaced before Run() began publishing: not drops
   CaptureCounters capture;
   bool stalled = false;

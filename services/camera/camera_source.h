@@ -25,8 +25,8 @@ class CameraError : public std::runtime_error {
 
 /// One frame as a source delivers it.
 struct CapturedFrame {
-  int64_t capture_utime = 0;  ///< [us since epoch] when the frame was taken (see the source)
-  int64_t frame_index = 0;    ///< [frames] the device's counter; gaps = frames the device lost
+  int64_t capture_utime = 0;     ///< [us since epoch] when the frame was taken (see the source)
+  int64_t frame_index = 0;       ///< [frames] the device's counter; gaps = frames the device lost
   bool device_timestamp = true;  ///< false: capture_utime is a host-side estimate
   PixelFormat format = PixelFormat::kBgr8;  ///< kBgr8 (packed rows) or kJpeg (one JPEG image)
   int width_px = 0;

@@ -8,13 +8,13 @@ namespace msact::camera {
 
 /// One camera's publish-side figures over one heartbeat window.
 struct WindowSummary {
-  int64_t frames = 0;            ///< frames published in the window
-  double delivered_hz = 0;       ///< [Hz] frames / window length
-  double latency_us_p50 = 0;     ///< [us] capture -> publish
-  double latency_us_p99 = 0;     ///< [us]
-  double encode_us_mean = 0;     ///< [us]
-  double encode_us_max = 0;      ///< [us]
-  double frame_bytes_mean = 0;   ///< [bytes] per published frame
+  int64_t frames = 0;           ///< frames published in the window
+  double delivered_hz = 0;      ///< [Hz] frames / window length
+  double latency_us_p50 = 0;    ///< [us] capture -> publish
+  double latency_us_p99 = 0;    ///< [us]
+  double encode_us_mean = 0;    ///< [us]
+  double encode_us_max = 0;     ///< [us]
+  double frame_bytes_mean = 0;  ///< [bytes] per published frame
 };
 
 /// Collects what the publish loop did with one camera's frames and summarises it per window

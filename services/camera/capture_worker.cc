@@ -137,8 +137,8 @@ void CaptureWorker::Fail(const std::string& reason) {
   const int64_t delay_us = backoff_.NextDelayUs();
   next_open_ns_ = clock_->MonotonicNs() + delay_us * 1000;
   SetStatus(CaptureState::kReopening, reason);
-  spdlog::warn("{}: {} failed: {}; re-opening in {} ms", options_.camera_name,
-               source_->Describe(), reason, delay_us / 1000);
+  spdlog::warn("{}: {} failed: {}; re-opening in {} ms", options_.camera_name, source_->Describe(),
+               reason, delay_us / 1000);
 }
 
 void CaptureWorker::TryReopen() {

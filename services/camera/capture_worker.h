@@ -47,16 +47,16 @@ struct ReadyFrame {
 
 /// Totals of one camera's capture thread since it started.
 struct CaptureCounters {
-  int64_t captured = 0;           ///< frames the source delivered
-  int64_t device_gap_frames = 0;  ///< frames missing from the device's frame_index sequence
-  int64_t overwritten = 0;        ///< replaced in the slot before the publisher took them
-  int64_t encode_failures = 0;    ///< good frames the encoder failed on (service drops)
-  int64_t corrupt_frames = 0;     ///< unusable frames from the device (wrong size, bad JPEG)
+  int64_t captured = 0;              ///< frames the source delivered
+  int64_t device_gap_frames = 0;     ///< frames missing from the device's frame_index sequence
+  int64_t overwritten = 0;           ///< replaced in the slot before the publisher took them
+  int64_t encode_failures = 0;       ///< good frames the encoder failed on (service drops)
+  int64_t corrupt_frames = 0;        ///< unusable frames from the device (wrong size, bad JPEG)
   int64_t estimated_timestamps = 0;  ///< frames whose capture time is a host-side estimate
-  int64_t device_errors = 0;      ///< failed reads and stalls that closed the device
-  int64_t reopens = 0;            ///< successful re-opens after a failure
-  int64_t cpu_ns = 0;             ///< [ns] CPU time of the capture thread
-  int64_t last_frame_ns = 0;      ///< [monotonic ns] when the newest frame was read
+  int64_t device_errors = 0;         ///< failed reads and stalls that closed the device
+  int64_t reopens = 0;               ///< successful re-opens after a failure
+  int64_t cpu_ns = 0;                ///< [ns] CPU time of the capture thread
+  int64_t last_frame_ns = 0;         ///< [monotonic ns] when the newest frame was read
 };
 
 /// Where the capture thread is.
@@ -120,14 +120,14 @@ class CaptureWorker {
   const Options options_;
   std::unique_ptr<CameraSource> source_;
   Clock* clock_;
-  FrameEncoder encoder_;      // capture thread only
-  ReopenBackoff backoff_;     // capture thread only
-  RateLimitedLog error_log_;  // capture thread only
-  bool open_ = true;          // capture thread only
-  int64_t next_open_ns_ = 0;  // capture thread only
+  FrameEncoder encoder_;          // capture thread only
+  ReopenBackoff backoff_;         // capture thread only
+  RateLimitedLog error_log_;      // capture thread only
+  bool open_ = true;              // capture thread only
+  int64_t next_open_ns_ = 0;      // capture thread only
   int64_t last_activity_ns_ = 0;  // capture thread only: last frame or (re-)open
-  bool has_index_ = false;    // capture thread only
-  int64_t last_index_ = 0;    // capture thread only
+  bool has_index_ = false;        // capture thread only
+  int64_t last_index_ = 0;        // capture thread only
 
   mutable std::mutex mutex_;  // guards slot_ and status_
   std::optional<ReadyFrame> slot_;

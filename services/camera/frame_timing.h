@@ -16,7 +16,7 @@ int64_t MonotonicToUtime(int64_t monotonic_ns, const Clock& clock);
 
 /// A capture time and where it came from.
 struct CaptureTime {
-  int64_t utime = 0;           ///< [us since epoch]
+  int64_t utime = 0;         ///< [us since epoch]
   bool from_device = false;  ///< false: the host-side fallback estimate
 };
 

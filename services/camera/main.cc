@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
-#include <stdexcept>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -132,9 +132,10 @@ struct BenchFlags {
 };
 
 CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
-  CLI::App* cmd = app.add_subcommand(
-      "bench", "Pattern cameras through the service and a subscriber over udpm: CPU per "
-               "camera, capture-to-publish latency, frames dropped");
+  CLI::App* cmd =
+      app.add_subcommand("bench",
+                         "Pattern cameras through the service and a subscriber over udpm: CPU per "
+                         "camera, capture-to-publish latency, frames dropped");
   BenchOptions& o = flags->options;
   cmd->add_option("--cameras", o.num_cameras, "pattern cameras, 1..4")->capture_default_str();
   cmd->add_option("--rate-hz", o.rate_hz, "publish and frame rate [Hz]")->capture_default_str();
@@ -149,8 +150,9 @@ CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
 }
 
 int DoMain(int argc, char** argv) {
-  CLI::App app{"msact-camera: publishes the rig's cameras as image_t with capture timestamps "
-               "and frame accounting"};
+  CLI::App app{
+      "msact-camera: publishes the rig's cameras as image_t with capture timestamps "
+      "and frame accounting"};
   app.require_subcommand(1);
   app.fallthrough();  // common flags may follow the subcommand
   CommonOptions common;

@@ -25,8 +25,7 @@ ReadResult PatternSource::Read(CapturedFrame* frame) {
   frame->frame_index = pacer_.slot() - first_slot_;
   frame->capture_utime = MonotonicToUtime(frame_ns, *clock_);
   frame->device_timestamp = true;
-  RenderTestPattern(frame->frame_index, camera_.name, camera_.width_px, camera_.height_px,
-                    &image_);
+  RenderTestPattern(frame->frame_index, camera_.name, camera_.width_px, camera_.height_px, &image_);
   frame->format = PixelFormat::kBgr8;
   frame->width_px = image_.width;
   frame->height_px = image_.height;

@@ -40,15 +40,13 @@ void RenderTestPattern(int64_t frame_index, const std::string& label, int width_
   const int code_bottom = kCodeRows * BlockSidePx(width_px);
   const int free_height = height_px - code_bottom;
   const int radius = std::max(4, height_px / 12);
-  cv::circle(frame,
-             cv::Point(static_cast<int>((t * 7) % width_px),
-                       code_bottom + free_height / 3),
+  cv::circle(frame, cv::Point(static_cast<int>((t * 7) % width_px), code_bottom + free_height / 3),
              radius, cv::Scalar(40, 200, 240), cv::FILLED);
   const int side = std::max(6, height_px / 8);
-  cv::rectangle(frame,
-                cv::Rect(width_px / 5, code_bottom + static_cast<int>((t * 3) % free_height),
-                         side, side),
-                cv::Scalar(220, 80, 60), cv::FILLED);
+  cv::rectangle(
+      frame,
+      cv::Rect(width_px / 5, code_bottom + static_cast<int>((t * 3) % free_height), side, side),
+      cv::Scalar(220, 80, 60), cv::FILLED);
   const cv::Point center(width_px * 3 / 4, code_bottom + free_height / 2);
   const double angle = static_cast<double>(t % 360) * CV_PI / 180.0;
   const int arm = std::min(width_px, free_height) / 5;

@@ -42,7 +42,8 @@ inline constexpr const char* kCameraChannelPrefix = "CAMERA_";
 /// LCM channel of a camera, e.g. "top" -> "CAMERA_TOP".
 inline std::string CameraChannel(const std::string& camera_name) {
   std::string channel = kCameraChannelPrefix;
-  for (char c : camera_name) channel += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  for (char c : camera_name)
+    channel += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   return channel;
 }
 

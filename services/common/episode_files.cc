@@ -64,8 +64,8 @@ std::map<std::string, double> ReadNumericRootAttributes(const std::string& path)
   H5O_info_t info;
   if (H5Oget_info(file.get(), &info) < 0) return values;
   for (hsize_t i = 0; i < info.num_attrs; ++i) {
-    H5Handle attribute(H5Aopen_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i,
-                                      H5P_DEFAULT, H5P_DEFAULT));
+    H5Handle attribute(
+        H5Aopen_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, H5P_DEFAULT, H5P_DEFAULT));
     if (!attribute.valid()) continue;
     H5Handle space(H5Aget_space(attribute.get()));
     if (H5Sget_simple_extent_npoints(space.get()) != 1) continue;

@@ -60,19 +60,19 @@ struct EpisodeLayout {
 struct EpisodeMetadata {
   bool sim = false;
   std::string task;
-  std::string robot_config_json;                   ///< the robot configuration used to record
-  std::map<std::string, std::string> text;         ///< further string attributes
-  std::map<std::string, double> numbers;           ///< further numeric attributes (quality report)
+  std::string robot_config_json;            ///< the robot configuration used to record
+  std::map<std::string, std::string> text;  ///< further string attributes
+  std::map<std::string, double> numbers;    ///< further numeric attributes (quality report)
 };
 
 /// One camera frame of a tick, either raw RGB8 (height x width x 3, packed) or JPEG bytes.
 /// Borrowed: the data must stay valid for the duration of EpisodeWriter::Append.
 struct EpisodeFrame {
   const uint8_t* data = nullptr;
-  size_t size = 0;           ///< [bytes]
-  bool is_jpeg = false;      ///< true: `data` holds one JPEG image of the layout's size
-  int64_t capture_utime = 0; ///< [us since epoch]
-  bool dropped = false;      ///< no fresh frame this tick; data repeats the previous frame
+  size_t size = 0;            ///< [bytes]
+  bool is_jpeg = false;       ///< true: `data` holds one JPEG image of the layout's size
+  int64_t capture_utime = 0;  ///< [us since epoch]
+  bool dropped = false;       ///< no fresh frame this tick; data repeats the previous frame
   /// With is_jpeg: the JPEG already follows the layout's JpegColour (copied from another
   /// episode, as repair does) and is written byte for byte. Otherwise a JPEG is taken to be in
   /// standard colours, as cameras send it.
@@ -81,12 +81,12 @@ struct EpisodeFrame {
 
 /// One 50 Hz tick of a demonstration. Arrays have layout.num_joints entries.
 struct EpisodeTick {
-  int64_t utime = 0;           ///< [us since epoch] when the state was read
-  const float* qpos = nullptr; ///< [rad; grippers normalised]
-  const float* qvel = nullptr; ///< [rad/s]
+  int64_t utime = 0;            ///< [us since epoch] when the state was read
+  const float* qpos = nullptr;  ///< [rad; grippers normalised]
+  const float* qvel = nullptr;  ///< [rad/s]
   const float* effort = nullptr;
-  const float* action = nullptr;       ///< commanded targets, same units as qpos
-  std::vector<EpisodeFrame> frames;    ///< one per layout.camera_names, same order
+  const float* action = nullptr;     ///< commanded targets, same units as qpos
+  std::vector<EpisodeFrame> frames;  ///< one per layout.camera_names, same order
 };
 
 /// Streams an episode to an HDF5 file in ACT's layout, tick by tick, with memory bounded by one
@@ -178,8 +178,8 @@ class EpisodeReader {
   /// The frame as a JPEG in standard colours, as a camera sends it: the stored bytes when they
   /// are one, else the frame decoded and encoded at `quality` with `codec` (the caller's).
   /// @throws EpisodeFormatError, ImageCodecError.
-  std::vector<uint8_t> ReadFrameAsStandardJpeg(const std::string& camera, int64_t tick,
-                                               int quality, ImageCodec* codec) const;
+  std::vector<uint8_t> ReadFrameAsStandardJpeg(const std::string& camera, int64_t tick, int quality,
+                                               ImageCodec* codec) const;
 
  private:
   struct Impl;

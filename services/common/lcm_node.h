@@ -87,8 +87,7 @@ class LcmNode {
   static constexpr int64_t kHeartbeatPeriodUs = 1'000'000;
 
   /// @throws LcmError when LCM cannot start on `url`.
-  LcmNode(const std::string& url, const std::string& service_name,
-          Clock* clock = &DefaultClock());
+  LcmNode(const std::string& url, const std::string& service_name, Clock* clock = &DefaultClock());
   LcmNode(const LcmNode&) = delete;
   LcmNode& operator=(const LcmNode&) = delete;
 
@@ -182,8 +181,8 @@ void LcmNode::Subscribe(const std::string& channel,
                         std::function<void(const Msg&, const ReceiveInfo&)> handler,
                         int queue_capacity) {
   auto subscription = std::make_unique<TypedSubscription<Msg>>(this, std::move(handler));
-  lcm::Subscription* raw = lcm_.subscribe(channel, &TypedSubscription<Msg>::OnRaw,
-                                          subscription.get());
+  lcm::Subscription* raw =
+      lcm_.subscribe(channel, &TypedSubscription<Msg>::OnRaw, subscription.get());
   if (raw == nullptr) throw LcmError("cannot subscribe to " + channel);
   raw->setQueueCapacity(queue_capacity);
   counters_[channel];

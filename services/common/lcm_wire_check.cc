@@ -15,8 +15,8 @@ namespace {
 enum class Primitive { kInt8, kInt16, kInt32, kInt64, kFloat, kDouble, kBoolean, kByte, kString };
 
 struct Dimension {
-  int fixed = -1;       // literal size, or -1
-  int field_index = -1; // index of the integer field holding the size
+  int fixed = -1;        // literal size, or -1
+  int field_index = -1;  // index of the integer field holding the size
 };
 
 struct Field {
@@ -52,9 +52,9 @@ int PrimitiveSize(Primitive type) {
 
 Primitive ParsePrimitive(const std::string& name) {
   static const std::map<std::string, Primitive> kTypes = {
-      {"int8_t", Primitive::kInt8},   {"int16_t", Primitive::kInt16},
-      {"int32_t", Primitive::kInt32}, {"int64_t", Primitive::kInt64},
-      {"float", Primitive::kFloat},   {"double", Primitive::kDouble},
+      {"int8_t", Primitive::kInt8},     {"int16_t", Primitive::kInt16},
+      {"int32_t", Primitive::kInt32},   {"int64_t", Primitive::kInt64},
+      {"float", Primitive::kFloat},     {"double", Primitive::kDouble},
       {"boolean", Primitive::kBoolean}, {"byte", Primitive::kByte},
       {"string", Primitive::kString}};
   const auto it = kTypes.find(name);
@@ -71,7 +71,8 @@ Primitive ParsePrimitive(const std::string& name) {
 // char.
 uint64_t HashUpdate(uint64_t v, char c) {
   const uint64_t shifted = static_cast<uint64_t>(static_cast<int64_t>(v) >> 55);
-  return ((v << 8) ^ shifted) + static_cast<uint64_t>(static_cast<int64_t>(static_cast<signed char>(c)));
+  return ((v << 8) ^ shifted) +
+         static_cast<uint64_t>(static_cast<int64_t>(static_cast<signed char>(c)));
 }
 uint64_t HashString(uint64_t v, const std::string& s) {
   v = HashUpdate(v, static_cast<char>(s.size()));
@@ -79,8 +80,7 @@ uint64_t HashString(uint64_t v, const std::string& s) {
   return v;
 }
 
-uint64_t Fingerprint(const std::vector<Field>& fields,
-                     const std::vector<std::string>& type_names) {
+uint64_t Fingerprint(const std::vector<Field>& fields, const std::vector<std::string>& type_names) {
   uint64_t v = 0x12345678;
   for (size_t i = 0; i < fields.size(); ++i) {
     const Field& f = fields[i];
@@ -207,8 +207,7 @@ std::string CheckLcmWireFormat(const std::string& type_name, const void* data, s
       continue;
     }
     const int element = PrimitiveSize(field.type);
-    if (field.dims.empty() && field.type != Primitive::kFloat &&
-        field.type != Primitive::kDouble) {
+    if (field.dims.empty() && field.type != Primitive::kFloat && field.type != Primitive::kDouble) {
       if (!reader.ReadInteger(element, &values[i])) return "truncated at field " + field.name;
       continue;
     }

@@ -78,7 +78,8 @@ void WriteLinePlotPng(const std::string& path, const std::vector<LineSeries>& se
       if (x < min_x || x > max_x) continue;
       const int px = to_px(x, axes.log_y ? std::pow(10.0, min_y) : min_y).x;
       for (int y = plot.y; y < plot.y + plot.height; y += 8) {
-        cv::line(image, {px, y}, {px, std::min(y + 4, plot.y + plot.height)}, cv::Scalar(120, 120, 120));
+        cv::line(image, {px, y}, {px, std::min(y + 4, plot.y + plot.height)},
+                 cv::Scalar(120, 120, 120));
       }
       Text(&image, label, {px + 3, plot.y + plot.height - 6}, cv::Scalar(90, 90, 90), 0.4);
     }

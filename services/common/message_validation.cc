@@ -82,8 +82,9 @@ std::string Validate(const image_t& msg) {
       .Require(msg.size > 0, "empty image");
   if (!check.reason().empty()) return check.reason();
   if (msg.pixel_format == image_t::PIXEL_FORMAT_JPEG) {
-    return check.Require(msg.size >= 4 && msg.data[0] == 0xFF && msg.data[1] == 0xD8,
-                         "JPEG data does not start with an SOI marker")
+    return check
+        .Require(msg.size >= 4 && msg.data[0] == 0xFF && msg.data[1] == 0xD8,
+                 "JPEG data does not start with an SOI marker")
         .reason();
   }
   // In 64 bits: row_stride * (height - 1) of two int32 fields wraps in 32 (a stride of
@@ -168,9 +169,10 @@ std::string Validate(const attention_points_t& msg) {
                "point arrays disagree with num_cameras");
   if (!check.reason().empty()) return check.reason();
   for (int c = 0; c < msg.num_cameras; ++c) {
-    check.Require(NestedLengths(msg.points_xy[c], msg.num_points, 2) &&
-                      NestedLengths(msg.points_px[c], msg.num_points, 2),
-                  "points shape disagrees with num_points")
+    check
+        .Require(NestedLengths(msg.points_xy[c], msg.num_points, 2) &&
+                     NestedLengths(msg.points_px[c], msg.num_points, 2),
+                 "points shape disagrees with num_points")
         .Require(NestedFinite(msg.points_xy[c]) && NestedFinite(msg.points_px[c]),
                  "points hold NaN or Inf")
         .Require(msg.future_xy[c].size() == static_cast<size_t>(msg.num_future_steps),

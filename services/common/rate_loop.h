@@ -13,12 +13,12 @@ namespace msact {
 /// Statistics of a RateLoop since its start (or the last ResetStats()).
 struct RateLoopStats {
   int64_t ticks = 0;
-  int64_t overruns = 0;         ///< ticks whose work outlasted the period
-  int64_t skipped_ticks = 0;    ///< deadlines abandoned after overruns (the loop does not burst)
-  double mean_period_us = 0;    ///< [us] mean measured time between tick starts
-  double mean_abs_jitter_us = 0;///< [us] mean |measured period - nominal period|
-  double p99_abs_jitter_us = 0; ///< [us]
-  double max_abs_jitter_us = 0; ///< [us]
+  int64_t overruns = 0;           ///< ticks whose work outlasted the period
+  int64_t skipped_ticks = 0;      ///< deadlines abandoned after overruns (the loop does not burst)
+  double mean_period_us = 0;      ///< [us] mean measured time between tick starts
+  double mean_abs_jitter_us = 0;  ///< [us] mean |measured period - nominal period|
+  double p99_abs_jitter_us = 0;   ///< [us]
+  double max_abs_jitter_us = 0;   ///< [us]
 };
 
 /// A fixed-rate loop timer: Wait() returns at every multiple of the period from Start(), and

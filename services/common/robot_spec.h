@@ -66,7 +66,7 @@ struct GripperCalibration {
   double leader_joint_close_rad = 0;  ///< ... when closed [rad]
   double follower_joint_open_rad = 0;
   double follower_joint_close_rad = 0;
-  double leader_position_open_m = 0;   ///< leader finger position when open [m]
+  double leader_position_open_m = 0;  ///< leader finger position when open [m]
   double leader_position_close_m = 0;
   double follower_position_open_m = 0;  ///< follower finger position when open [m]
   double follower_position_close_m = 0;

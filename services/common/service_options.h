@@ -11,7 +11,7 @@ namespace msact {
 
 /// Flags every service shares. Parsed by CLI11 in main; library code receives the values.
 struct CommonOptions {
-  std::string lcm_url;       ///< empty: $LCM_DEFAULT_URL, else kDefaultLcmUrl
+  std::string lcm_url;  ///< empty: $LCM_DEFAULT_URL, else kDefaultLcmUrl
   std::string log_level = "info";
   std::string robot_config;  ///< JSON robot configuration; empty: the original ALOHA calibration
 };

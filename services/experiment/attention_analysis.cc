@@ -22,7 +22,8 @@ json Parse(const std::string& text) {
 }
 
 double Distance(const json& a, const json& b) {
-  return std::hypot(a[0].get<double>() - b[0].get<double>(), a[1].get<double>() - b[1].get<double>());
+  return std::hypot(a[0].get<double>() - b[0].get<double>(),
+                    a[1].get<double>() - b[1].get<double>());
 }
 
 }  // namespace
@@ -93,7 +94,8 @@ IntensityFigures IntensityOfTrace(const std::string& text) {
     }
     ++stage_ticks[stage];
   }
-  for (size_t i = 0; i < m && !f.ticks.empty(); ++i) f.mean[i] /= static_cast<double>(f.ticks.size());
+  for (size_t i = 0; i < m && !f.ticks.empty(); ++i)
+    f.mean[i] /= static_cast<double>(f.ticks.size());
   for (auto& [stage, values] : f.mean_by_stage) {
     for (double& v : values) v /= stage_ticks[stage];
   }

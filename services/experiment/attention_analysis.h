@@ -26,11 +26,11 @@ double OnEntityRadiusPx(int width_px, int height_px);
 /// and per reward stage (the paper's modality analysis).
 struct IntensityFigures {
   std::vector<std::string> modalities;
-  std::vector<double> mean;                         ///< per modality
+  std::vector<double> mean;                          ///< per modality
   std::map<int, std::vector<double>> mean_by_stage;  ///< stage -> per modality
-  std::vector<int> ticks;                           ///< ticks with intensities
-  std::vector<std::vector<double>> per_tick;        ///< per tick in `ticks`, per modality
-  std::vector<int> stages;                          ///< reward stage per tick in `ticks`
+  std::vector<int> ticks;                            ///< ticks with intensities
+  std::vector<std::vector<double>> per_tick;         ///< per tick in `ticks`, per modality
+  std::vector<int> stages;                           ///< reward stage per tick in `ticks`
 };
 
 /// Reads one trace.json. @throws std::runtime_error on a file that is not a trace.

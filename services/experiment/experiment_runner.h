@@ -17,9 +17,9 @@ struct StageStatus {
   enum class State { kPending, kStarted, kComplete };
   Stage stage;
   State state = State::kPending;
-  int64_t done = 0;        ///< units finished: episodes (demonstrations, evaluation) or steps
-  int64_t total = 0;       ///< units the stage has
-  double wall_s = 0;       ///< this stage's run time so far, over every run
+  int64_t done = 0;   ///< units finished: episodes (demonstrations, evaluation) or steps
+  int64_t total = 0;  ///< units the stage has
+  double wall_s = 0;  ///< this stage's run time so far, over every run
   /// Commit of the runner that completed it, then its children's where they differ.
   std::string build;
 };

@@ -30,8 +30,7 @@ int PrintStatus(const Protocol& protocol) {
               protocol.output_dir.c_str());
   for (const StageStatus& s : ReadStatus(protocol)) {
     std::printf("  %-9s %-45s %7lld/%-7lld %s\n", StageStateName(s.state), s.stage.id.c_str(),
-                static_cast<long long>(s.done), static_cast<long long>(s.total),
-                s.build.c_str());
+                static_cast<long long>(s.done), static_cast<long long>(s.total), s.build.c_str());
   }
   return 0;
 }
@@ -53,8 +52,7 @@ int PrintPlan(const Protocol& protocol, const CommandContext& context) {
 int main(int argc, char** argv) {
   using namespace msact::experiment;
   std::string protocol_path;
-  std::string bin_dir =
-      std::filesystem::canonical("/proc/self/exe").parent_path().string();
+  std::string bin_dir = std::filesystem::canonical("/proc/self/exe").parent_path().string();
   std::string log_level = "info";
   CLI::App app("msact-experiment: the paper's simulated experiments from one protocol file");
   app.require_subcommand(1);

@@ -80,14 +80,16 @@ class Table {
   const toml::array* TableArray(const std::string& key) {
     const toml::node* node = Take(key);
     if (node == nullptr) return nullptr;
-    if (!node->is_array_of_tables()) Fail(*node, key, "must be an array of tables ([[" + key + "]])");
+    if (!node->is_array_of_tables())
+      Fail(*node, key, "must be an array of tables ([[" + key + "]])");
     return node->as_array();
   }
 
   /// Fails on the first key nobody read (a typo would otherwise be silently ignored).
   void RejectUnknownKeys() const {
     for (const auto& [key, node] : table_) {
-      if (taken_.count(std::string(key.str())) == 0) Fail(node, std::string(key.str()), "unknown key");
+      if (taken_.count(std::string(key.str())) == 0)
+        Fail(node, std::string(key.str()), "unknown key");
     }
   }
 
@@ -255,7 +257,8 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
         c.Read(std::string(key.str()), &episodes);
         c.Check(episodes > 0, std::string(key.str()), "episodes must be positive");
         c.Check(key.str() != "clean", "clean", "is the evaluation itself (evaluation.episodes)");
-        c.Check(key.str() != "analysis", "analysis", "names the traced episodes (analysis_episodes)");
+        c.Check(key.str() != "analysis", "analysis",
+                "names the traced episodes (analysis_episodes)");
         e.conditions[std::string(key.str())] = episodes;
       }
     }
@@ -270,8 +273,7 @@ Protocol ParseProtocol(const std::string& text, const std::string& source_name,
   }
 
   const toml::array* variants = top.TableArray("variant");
-  top.Check(variants != nullptr && !variants->empty(), "variant",
-            "needs at least one [[variant]]");
+  top.Check(variants != nullptr && !variants->empty(), "variant", "needs at least one [[variant]]");
   std::set<std::string> names;
   for (const toml::node& node : *variants) {
     const toml::table& table = *node.as_table();
@@ -313,7 +315,8 @@ std::string ProtocolHash(const Protocol& p) {
       }
       all += EvaluationIdentity(p, task, v, "clean", p.evaluation.episodes, -1) + "\n";
       if (p.evaluation.analysis_episodes > 0) {
-        all += EvaluationIdentity(p, task, v, "analysis", p.evaluation.analysis_episodes, -1) + "\n";
+        all +=
+            EvaluationIdentity(p, task, v, "analysis", p.evaluation.analysis_episodes, -1) + "\n";
       }
       for (int64_t step : p.evaluation.series_steps) {
         all += EvaluationIdentity(p, task, v, "clean", p.evaluation.series_episodes, step) + "\n";
@@ -333,8 +336,8 @@ void UsePretrainedBackbone(Protocol* protocol, const std::string& resnet18_weigh
 std::string DemonstrationsIdentity(const Protocol& p, const std::string& task) {
   const DemonstrationSettings& d = p.demonstrations;
   std::ostringstream text;
-  text << "demonstrations " << task << " episodes " << d.episodes << " seed " << d.seed
-       << " ticks " << d.episode_ticks << " image " << d.image << " cameras";
+  text << "demonstrations " << task << " episodes " << d.episodes << " seed " << d.seed << " ticks "
+       << d.episode_ticks << " image " << d.image << " cameras";
   for (const auto& camera : d.cameras) text << " " << camera;
   return text.str();
 }
@@ -345,12 +348,12 @@ std::string TrainingIdentity(const Protocol& p, const std::string& task, const V
   text.precision(17);
   text << DemonstrationsIdentity(p, task) << "; training " << v.name << " model " << v.model
        << " steps " << s.steps << " batch " << s.batch << " lr " << s.lr << " " << s.backbone_lr
-       << " " << s.attention_lr << " wd " << s.weight_decay << " kl " << s.kl_weight
-       << " latt " << s.attention_loss_weight << " seed " << s.seed << " " << s.precision << " "
-       << s.device << " checkpoint " << s.checkpoint_interval << " validation "
-       << s.validation_interval;
+       << " " << s.attention_lr << " wd " << s.weight_decay << " kl " << s.kl_weight << " latt "
+       << s.attention_loss_weight << " seed " << s.seed << " " << s.precision << " " << s.device
+       << " checkpoint " << s.checkpoint_interval << " validation " << s.validation_interval;
   if (!s.model_config.empty()) {
-    text << " model_config " << Sha256Hex(ReadFileOrThrow(s.model_config, v.name + " model_config"));
+    text << " model_config "
+         << Sha256Hex(ReadFileOrThrow(s.model_config, v.name + " model_config"));
   }
   if (!s.resnet18_weights.empty()) text << " resnet18 " << s.resnet18_weights;
   return text.str();
@@ -362,8 +365,8 @@ std::string EvaluationIdentity(const Protocol& p, const std::string& task, const
   const EvaluationSettings& e = p.evaluation;
   std::ostringstream text;
   text << TrainingIdentity(p, task, v) << "; evaluation " << condition << " episodes " << episodes
-       << " seed " << e.seed << " ticks " << e.episode_ticks << " " << e.mode << " "
-       << e.precision << " " << e.device << " checkpoint "
+       << " seed " << e.seed << " ticks " << e.episode_ticks << " " << e.mode << " " << e.precision
+       << " " << e.device << " checkpoint "
        << (checkpoint_step < 0 ? std::string("final") : std::to_string(checkpoint_step));
   return text.str();
 }

@@ -57,8 +57,8 @@ struct VariantSpec {
 
 /// How trained policies are evaluated: `msact-policy serve` + `msact-sim eval` over LCM.
 struct EvaluationSettings {
-  int episodes = 50;      ///< clean episodes per task and variant
-  uint64_t seed = 1000;   ///< episode i uses seed + i (away from the demonstrations' seeds)
+  int episodes = 50;     ///< clean episodes per task and variant
+  uint64_t seed = 1000;  ///< episode i uses seed + i (away from the demonstrations' seeds)
   int episode_ticks = 400;
   std::string mode = "lockstep";
   std::string precision = "fp32";  ///< of the served policy
@@ -79,10 +79,10 @@ struct EvaluationSettings {
 /// An experiment: which tasks, demonstrations, variants and evaluations, and where results go.
 /// Loaded from a TOML protocol file (config/experiments/*.toml documents every key).
 struct Protocol {
-  std::string name;        ///< the file's stem
-  std::string source_path; ///< the protocol file
-  std::string output_dir;  ///< absolute after loading (relative paths: to the protocol file)
-  std::string lcm_url;     ///< the evaluations' private LCM network
+  std::string name;         ///< the file's stem
+  std::string source_path;  ///< the protocol file
+  std::string output_dir;   ///< absolute after loading (relative paths: to the protocol file)
+  std::string lcm_url;      ///< the evaluations' private LCM network
   std::vector<std::string> tasks;
   DemonstrationSettings demonstrations;
   std::vector<VariantSpec> variants;

@@ -12,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "services/common/line_plot.h"
-#include "services/experiment/attention_analysis.h"
 #include "services/common/progress.h"
 #include "services/common/statistics.h"
+#include "services/experiment/attention_analysis.h"
 #include "services/experiment/experiment_runner.h"
 #include "services/experiment/stage_plan.h"
 
@@ -102,13 +102,14 @@ std::vector<fs::path> Traces(const std::string& stage_dir) {
 bool WriteAttentionMontage(const fs::path& trace_path, const std::string& title,
                            const fs::path& png) {
   const json trace = json::parse(ReadText(trace_path));
-  static const cv::Scalar kColours[] = {{60, 60, 255},  {60, 220, 60}, {255, 140, 40},
+  static const cv::Scalar kColours[] = {{60, 60, 255},  {60, 220, 60},  {255, 140, 40},
                                         {40, 220, 255}, {255, 60, 220}, {255, 255, 90}};  // BGR
   constexpr int kScale = 3;
   std::vector<cv::Mat> tiles;
   for (const json& tick : trace["ticks"]) {
     if (!tick.contains("frame") || !tick.contains("points_px")) continue;
-    cv::Mat frame = cv::imread((trace_path.parent_path() / tick["frame"].get<std::string>()).string());
+    cv::Mat frame =
+        cv::imread((trace_path.parent_path() / tick["frame"].get<std::string>()).string());
     if (frame.empty()) continue;
     cv::resize(frame, frame, {}, kScale, kScale, cv::INTER_NEAREST);
     const json& points = tick["points_px"];
@@ -126,9 +127,10 @@ bool WriteAttentionMontage(const fs::path& trace_path, const std::string& title,
                          static_cast<int>((points[n][1].get<double>() + 0.5) * kScale));
       cv::circle(frame, at, 6, colour, 2, cv::LINE_AA);
     }
-    const std::string label =
-        "tick " + std::to_string(tick["tick"].get<int>()) + ", stage " + std::to_string(tick["stage"].get<int>());
-    cv::putText(frame, label, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1, cv::LINE_AA);
+    const std::string label = "tick " + std::to_string(tick["tick"].get<int>()) + ", stage " +
+                              std::to_string(tick["stage"].get<int>());
+    cv::putText(frame, label, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1,
+                cv::LINE_AA);
     tiles.push_back(frame);
     if (tiles.size() == 6) break;
   }
@@ -203,9 +205,10 @@ void WriteReport(const Protocol& protocol) {
         r["mean_response_ms"] = f.mean_response_ms;
         for (size_t i = 0; i < f.successes.size(); ++i) {
           const Interval ci = WilsonInterval(f.successes[i], f.episodes);
-          r["stages"][f.stage_names[i]] = {{"successes", f.successes[i]},
-                                           {"rate", static_cast<double>(f.successes[i]) / f.episodes},
-                                           {"wilson_99", {ci.lo, ci.hi}}};
+          r["stages"][f.stage_names[i]] = {
+              {"successes", f.successes[i]},
+              {"rate", static_cast<double>(f.successes[i]) / f.episodes},
+              {"wilson_99", {ci.lo, ci.hi}}};
         }
       }
     }
@@ -236,15 +239,16 @@ void WriteReport(const Protocol& protocol) {
 
     // Attention drift and modality intensity, from the traced clean episodes.
     if (protocol.evaluation.analysis_episodes > 0) {
-      md << "\n### Attention drift and modality intensity (" << protocol.evaluation.analysis_episodes
-         << " traced clean episodes per variant)\n\n"
+      md << "\n### Attention drift and modality intensity ("
+         << protocol.evaluation.analysis_episodes << " traced clean episodes per variant)\n\n"
          << "Drift, in pixels of the " << protocol.demonstrations.image
          << " top image: jitter = mean |p_t - p_(t-1)| per point and tick; nearest = mean distance "
             "from a point to the nearest task object or gripper (projected by the sim); on = share "
             "of points within 5% of the image diagonal of one. Intensity I_m = sum of the last "
             "decoder layer's cross-attention over modality m's tokens / their number, mean over "
             "ticks.\n\n"
-         << "| variant | jitter [px] | nearest [px] | on | I latent | I joints | I points | I camera |\n"
+         << "| variant | jitter [px] | nearest [px] | on | I latent | I joints | I points | I "
+            "camera |\n"
          << "|---|---|---|---|---|---|---|---|\n";
       std::string pictures;
       for (const VariantSpec& v : protocol.variants) {
@@ -269,10 +273,11 @@ void WriteReport(const Protocol& protocol) {
         if (drift.ticks > 0) {
           md << Format("%.2f", drift.jitter_px) << " | " << Format("%.1f", drift.nearest_entity_px)
              << " | " << Format("%.0f%%", 100 * drift.on_entity_fraction) << " |";
-          results["tasks"][task]["drift"][v.name] = {{"jitter_px", drift.jitter_px},
-                                                     {"nearest_entity_px", drift.nearest_entity_px},
-                                                     {"on_entity_fraction", drift.on_entity_fraction},
-                                                     {"ticks", drift.ticks}};
+          results["tasks"][task]["drift"][v.name] = {
+              {"jitter_px", drift.jitter_px},
+              {"nearest_entity_px", drift.nearest_entity_px},
+              {"on_entity_fraction", drift.on_entity_fraction},
+              {"ticks", drift.ticks}};
         } else {
           md << "no points | | |";
         }
@@ -306,15 +311,20 @@ void WriteReport(const Protocol& protocol) {
             }
             curves.push_back(curve);
           }
-          PlotAxes axes{task + " / " + v.name + ": modality intensity over an episode", "tick", true,
-                        0, 0, false, {}};
+          PlotAxes axes{task + " / " + v.name + ": modality intensity over an episode",
+                        "tick",
+                        true,
+                        0,
+                        0,
+                        false,
+                        {}};
           // Where each stage is first reached (contacts flicker, the highest stage so far not).
           int reached = first.stages.empty() ? 0 : first.stages[0];
           for (size_t t = 1; t < first.stages.size(); ++t) {
             if (first.stages[t] > reached) {
               reached = first.stages[t];
-              axes.x_marks.push_back({static_cast<double>(first.ticks[t]),
-                                      "stage " + std::to_string(reached)});
+              axes.x_marks.push_back(
+                  {static_cast<double>(first.ticks[t]), "stage " + std::to_string(reached)});
             }
           }
           const std::string png = "intensity_" + task + "_" + v.name + ".png";
@@ -322,9 +332,9 @@ void WriteReport(const Protocol& protocol) {
           pictures += "![" + v.name + " intensity](" + png + ") ";
         }
         const std::string montage = "attention_" + task + "_" + v.name + ".png";
-        if (WriteAttentionMontage(shown, task + " / " + v.name +
-                                                      ": attention points and predicted trajectories",
-                                  out / montage)) {
+        if (WriteAttentionMontage(
+                shown, task + " / " + v.name + ": attention points and predicted trajectories",
+                out / montage)) {
           pictures += "![" + v.name + " attention](" + montage + ") ";
         }
       }
@@ -362,10 +372,12 @@ void WriteReport(const Protocol& protocol) {
     if (any_points(learning) || any_points(losses)) {
       const std::string learning_png = "learning_" + task + ".png";
       const std::string loss_png = "loss_" + task + ".png";
-      WriteLinePlotPng((out / learning_png).string(), learning,
-                       {task + ": final-stage success vs training step", "step", false, 0, 1, true, {}});
-      WriteLinePlotPng((out / loss_png).string(), losses,
-                       {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false, {}});
+      WriteLinePlotPng(
+          (out / learning_png).string(), learning,
+          {task + ": final-stage success vs training step", "step", false, 0, 1, true, {}});
+      WriteLinePlotPng(
+          (out / loss_png).string(), losses,
+          {task + ": validation loss (L_rec + L_att, z = 0)", "step", true, 0, 0, false, {}});
       md << "\n### Learning\n\n![success vs step](" << learning_png << ") ![validation loss]("
          << loss_png << ")\n";
     }
@@ -382,7 +394,8 @@ void WriteReport(const Protocol& protocol) {
        << ", lr " << s.lr << " (backbone " << s.backbone_lr << ", attention " << s.attention_lr
        << "), weight decay " << s.weight_decay << ", kl " << s.kl_weight << ", L_att weight "
        << s.attention_loss_weight << ", " << s.precision << ", model "
-       << (s.model_config.empty() ? std::string("the paper's") : fs::path(s.model_config).filename().string())
+       << (s.model_config.empty() ? std::string("the paper's")
+                                  : fs::path(s.model_config).filename().string())
        << ", backbone "
        << (s.resnet18_weights.empty() ? std::string("from random weights (no ImageNet file)")
                                       : "from " + s.resnet18_weights)
@@ -390,7 +403,8 @@ void WriteReport(const Protocol& protocol) {
   }
   md << "- evaluation: " << protocol.evaluation.mode << ", " << protocol.evaluation.episode_ticks
      << " ticks per episode, policy " << protocol.evaluation.precision << " on "
-     << protocol.evaluation.device << "\n\n### Stages\n\n| stage | state | done | wall time | build |\n"
+     << protocol.evaluation.device
+     << "\n\n### Stages\n\n| stage | state | done | wall time | build |\n"
      << "|---|---|---|---|---|\n";
   for (const StageStatus& s : statuses) {
     md << "| " << s.stage.id << " | " << StageStateName(s.state) << " | " << s.done << "/"

@@ -64,8 +64,7 @@ std::vector<Stage> PlanStages(const Protocol& p) {
       e.id = "eval " + task + "/" + v.name + "/" + leaf;
       e.dir = (out / "eval" / task / v.name / leaf).string();
       e.input_dir = (out / "train" / task / v.name).string();
-      e.identity_hash =
-          Sha256Hex(EvaluationIdentity(p, task, v, condition, episodes, step));
+      e.identity_hash = Sha256Hex(EvaluationIdentity(p, task, v, condition, episodes, step));
       return e;
     };
     for (const VariantSpec& v : p.variants) {
@@ -101,8 +100,9 @@ std::vector<Stage> PlanStages(const Protocol& p) {
 
 std::string EvaluatedCheckpoint(const Stage& stage) {
   const fs::path run(stage.input_dir);
-  return (stage.checkpoint_step < 0 ? run / "final"
-                                    : run / "checkpoints" / CheckpointDirName(stage.checkpoint_step))
+  return (stage.checkpoint_step < 0
+              ? run / "final"
+              : run / "checkpoints" / CheckpointDirName(stage.checkpoint_step))
       .string();
 }
 
@@ -112,37 +112,65 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
   const DemonstrationSettings& d = p.demonstrations;
   switch (stage.kind) {
     case StageKind::kDemonstrations:
-      return {Bin(context, "msact-sim"), "record-scripted",
-              "--task", stage.task,
-              "--cameras", Join(d.cameras),
-              "--image", d.image,
-              "--seed", std::to_string(d.seed),
-              "--episodes", std::to_string(d.episodes),
-              "--episode-ticks", std::to_string(d.episode_ticks),
-              "--out", stage.dir};
+      return {Bin(context, "msact-sim"),
+              "record-scripted",
+              "--task",
+              stage.task,
+              "--cameras",
+              Join(d.cameras),
+              "--image",
+              d.image,
+              "--seed",
+              std::to_string(d.seed),
+              "--episodes",
+              std::to_string(d.episodes),
+              "--episode-ticks",
+              std::to_string(d.episode_ticks),
+              "--out",
+              stage.dir};
     case StageKind::kTraining: {
       const VariantSpec& v = FindVariant(p, stage.variant);
       const TrainingSettings& s = v.training;
-      std::vector<std::string> argv = {Bin(context, "msact-policy"), "train",
-                                       "--episodes", stage.input_dir,
-                                       "--output", stage.dir,
-                                       "--variant", v.model,
-                                       "--cameras", Join(d.cameras),
-                                       "--image", d.image,
-                                       "--steps", std::to_string(s.steps),
-                                       "--batch", std::to_string(s.batch),
-                                       "--lr", Number(s.lr),
-                                       "--backbone-lr", Number(s.backbone_lr),
-                                       "--attention-lr", Number(s.attention_lr),
-                                       "--weight-decay", Number(s.weight_decay),
-                                       "--kl-weight", Number(s.kl_weight),
-                                       "--attention-loss-weight", Number(s.attention_loss_weight),
-                                       "--seed", std::to_string(s.seed),
-                                       "--device", s.device,
-                                       "--threads", std::to_string(s.threads),
-                                       "--precision", s.precision,
-                                       "--checkpoint-interval", std::to_string(s.checkpoint_interval),
-                                       "--validation-interval", std::to_string(s.validation_interval)};
+      std::vector<std::string> argv = {Bin(context, "msact-policy"),
+                                       "train",
+                                       "--episodes",
+                                       stage.input_dir,
+                                       "--output",
+                                       stage.dir,
+                                       "--variant",
+                                       v.model,
+                                       "--cameras",
+                                       Join(d.cameras),
+                                       "--image",
+                                       d.image,
+                                       "--steps",
+                                       std::to_string(s.steps),
+                                       "--batch",
+                                       std::to_string(s.batch),
+                                       "--lr",
+                                       Number(s.lr),
+                                       "--backbone-lr",
+                                       Number(s.backbone_lr),
+                                       "--attention-lr",
+                                       Number(s.attention_lr),
+                                       "--weight-decay",
+                                       Number(s.weight_decay),
+                                       "--kl-weight",
+                                       Number(s.kl_weight),
+                                       "--attention-loss-weight",
+                                       Number(s.attention_loss_weight),
+                                       "--seed",
+                                       std::to_string(s.seed),
+                                       "--device",
+                                       s.device,
+                                       "--threads",
+                                       std::to_string(s.threads),
+                                       "--precision",
+                                       s.precision,
+                                       "--checkpoint-interval",
+                                       std::to_string(s.checkpoint_interval),
+                                       "--validation-interval",
+                                       std::to_string(s.validation_interval)};
       if (!s.model_config.empty()) argv.insert(argv.end(), {"--model-config", s.model_config});
       if (!s.resnet18_weights.empty()) {
         argv.insert(argv.end(), {"--resnet18-weights", s.resnet18_weights});
@@ -152,17 +180,28 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
     }
     case StageKind::kEvaluation: {
       const EvaluationSettings& e = p.evaluation;
-      std::vector<std::string> argv = {Bin(context, "msact-sim"), "eval",
-                                       "--lcm-url", context.lcm_url,
-                                       "--task", stage.task,
-                                       "--cameras", Join(d.cameras),
-                                       "--image", d.image,
-                                       "--mode", e.mode,
-                                       "--seed", std::to_string(e.seed),
-                                       "--episodes", std::to_string(stage.episodes),
-                                       "--episode-ticks", std::to_string(e.episode_ticks),
-                                       "--results-dir", (fs::path(stage.dir) / "episodes").string(),
-                                       "--json", (fs::path(stage.dir) / "summary.json").string()};
+      std::vector<std::string> argv = {Bin(context, "msact-sim"),
+                                       "eval",
+                                       "--lcm-url",
+                                       context.lcm_url,
+                                       "--task",
+                                       stage.task,
+                                       "--cameras",
+                                       Join(d.cameras),
+                                       "--image",
+                                       d.image,
+                                       "--mode",
+                                       e.mode,
+                                       "--seed",
+                                       std::to_string(e.seed),
+                                       "--episodes",
+                                       std::to_string(stage.episodes),
+                                       "--episode-ticks",
+                                       std::to_string(e.episode_ticks),
+                                       "--results-dir",
+                                       (fs::path(stage.dir) / "episodes").string(),
+                                       "--json",
+                                       (fs::path(stage.dir) / "summary.json").string()};
       if (stage.condition == "analysis") {
         argv.insert(argv.end(), {"--trace-dir", (fs::path(stage.dir) / "traces").string()});
       } else if (stage.condition != "clean") {
@@ -177,13 +216,20 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
 std::vector<std::string> ServeCommand(const Protocol& p, const Stage& stage,
                                       const CommandContext& context) {
   const EvaluationSettings& e = p.evaluation;
-  return {Bin(context, "msact-policy"), "serve",
-          "--lcm-url", context.lcm_url,
-          "--checkpoint", EvaluatedCheckpoint(stage),
-          "--device", e.device,
-          "--threads", std::to_string(e.threads),
-          "--precision", e.precision,
-          "--log-level", "warn"};
+  return {Bin(context, "msact-policy"),
+          "serve",
+          "--lcm-url",
+          context.lcm_url,
+          "--checkpoint",
+          EvaluatedCheckpoint(stage),
+          "--device",
+          e.device,
+          "--threads",
+          std::to_string(e.threads),
+          "--precision",
+          e.precision,
+          "--log-level",
+          "warn"};
 }
 
 }  // namespace msact::experiment

@@ -24,7 +24,7 @@ struct Stage {
   StageKind kind = StageKind::kDemonstrations;
   std::string id;  ///< e.g. "train transfer_cube/msact", "eval transfer_cube/act/distractor"
   std::string task;
-  std::string variant;    ///< empty for demonstrations
+  std::string variant;  ///< empty for demonstrations
   /// Evaluation: "clean", a disturbance, or "analysis" (clean episodes traced for the attention
   /// analyses into <dir>/traces/).
   std::string condition;

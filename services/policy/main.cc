@@ -116,8 +116,7 @@ int DoMain(int argc, char** argv) {
         bench.options.time_batch_ms = [&, step = int64_t{0}]() mutable {
           const auto start = std::chrono::steady_clock::now();
           dataset->MakeBatch(Split::kTrain, bench.options.train_batch_size, StepSeed(1, step++));
-          return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                           start)
+          return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
               .count();
         };
       }

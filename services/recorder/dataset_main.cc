@@ -39,8 +39,8 @@ int main(int argc, char** argv) {
       }
       int fatal = 0;
       for (const VerifyIssue& issue : issues) {
-        std::cout << (issue.fatal ? "ERROR   " : "WARNING ") << issue.path << ": "
-                  << issue.problem << "\n";
+        std::cout << (issue.fatal ? "ERROR   " : "WARNING ") << issue.path << ": " << issue.problem
+                  << "\n";
         if (issue.fatal) ++fatal;
       }
       std::cout << (fatal == 0 ? "OK" : "FAILED") << ": " << fatal << " error(s), "

@@ -8,8 +8,8 @@
 #include <memory>
 #include <sstream>
 
-#include "services/common/robot_spec.h"
 #include "services/common/episode_files.h"
+#include "services/common/robot_spec.h"
 #include "services/recorder/repair.h"
 
 namespace msact::recorder {

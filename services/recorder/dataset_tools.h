@@ -13,15 +13,15 @@ namespace msact::recorder {
 struct EpisodeSummary {
   int64_t index = 0;
   std::string path;
-  bool partial = false;     ///< a `.partial` file: the writer never finished
-  std::string open_error;   ///< non-empty when the file does not open as an episode
+  bool partial = false;    ///< a `.partial` file: the writer never finished
+  std::string open_error;  ///< non-empty when the file does not open as an episode
   int64_t num_ticks = 0;
   EpisodeLayout layout;
   bool sim = false;
   std::string task;
   bool complete = false;
   bool repaired = false;
-  QualityReport quality;    ///< recomputed from the stored timestamps and drop flags
+  QualityReport quality;  ///< recomputed from the stored timestamps and drop flags
 };
 
 /// Summaries of every episode file in `dir`, by index. Reads metadata and per-tick timestamps

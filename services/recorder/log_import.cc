@@ -62,10 +62,10 @@ LogImportSummary ImportLog(const LogImportConfig& import_config) {
     for (const std::string& channel : channels) {
       if (channel.rfind("CAMERA_", 0) == 0) in_log.push_back(channel);
     }
-    throw std::runtime_error(log_path + ": the log has no " +
-                             (present.empty() ? std::string("camera of ") + Join(cameras_wanted)
-                                              : Join(missing)) +
-                             " (camera channels in it: " + Join(in_log) + "); pass --cameras");
+    throw std::runtime_error(
+        log_path + ": the log has no " +
+        (present.empty() ? std::string("camera of ") + Join(cameras_wanted) : Join(missing)) +
+        " (camera channels in it: " + Join(in_log) + "); pass --cameras");
   }
   cameras_wanted = present;
   summary.cameras = present;

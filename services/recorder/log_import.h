@@ -23,9 +23,9 @@ struct LogImportConfig {
 
 /// Result of an import.
 struct LogImportSummary {
-  int64_t events = 0;          ///< log events read
-  int64_t invalid = 0;         ///< events on a recorder channel rejected by the checks
-  bool followed_control = false;  ///< episodes came from RECORDER_CONTROL messages in the log
+  int64_t events = 0;                ///< log events read
+  int64_t invalid = 0;               ///< events on a recorder channel rejected by the checks
+  bool followed_control = false;     ///< episodes came from RECORDER_CONTROL messages in the log
   std::vector<std::string> cameras;  ///< the cameras recorded
   std::vector<EpisodeResult> episodes;
 };

@@ -1,17 +1,17 @@
 // msact-recorder: records teleoperated demonstrations into ACT-format episodes, imports
 // lcm-logger logs, replays episodes, repairs episodes left unfinished by a crash.
-#include <CLI/CLI.hpp>
 #include <hdf5.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <iostream>
 
+#include "services/common/episode_files.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
 #include "services/common/service_options.h"
 #include "services/common/shutdown.h"
-#include "services/common/episode_files.h"
 #include "services/recorder/log_import.h"
 #include "services/recorder/recorder_bench.h"
 #include "services/recorder/recorder_service.h"
@@ -156,9 +156,10 @@ int main(int argc, char** argv) {
   std::string log_path;
   double import_duration_s = 0;
   import->add_option("log", log_path, "lcm-logger file")->required()->check(CLI::ExistingFile);
-  import->add_option("--duration", import_duration_s,
-                     "without RECORDER_CONTROL in the log: split it into episodes this long "
-                     "(default: one episode of the whole log)")
+  import
+      ->add_option("--duration", import_duration_s,
+                   "without RECORDER_CONTROL in the log: split it into episodes this long "
+                   "(default: one episode of the whole log)")
       ->transform(CLI::AsNumberWithUnit(kSecondUnits));
 
   CLI::App* replay = app.add_subcommand("replay", "publish an episode back on LCM");
@@ -192,9 +193,10 @@ int main(int argc, char** argv) {
   bench->add_option("--cameras", bench_config.num_cameras)->capture_default_str();
   bench->add_option("--width", bench_config.width)->capture_default_str();
   bench->add_option("--height", bench_config.height)->capture_default_str();
-  bench->add_option("--case", bench_case,
-                    "raw, jpeg (raw in, JPEG stored), mjpeg (JPEG in, re-encoded in ALOHA's "
-                    "colours), mjpeg-as-sent (JPEG in, stored as sent) or all")
+  bench
+      ->add_option("--case", bench_case,
+                   "raw, jpeg (raw in, JPEG stored), mjpeg (JPEG in, re-encoded in ALOHA's "
+                   "colours), mjpeg-as-sent (JPEG in, stored as sent) or all")
       ->check(CLI::IsMember({"raw", "jpeg", "mjpeg", "mjpeg-as-sent", "all"}))
       ->capture_default_str();
   bench->add_flag("--keep", bench_config.keep_file, "keep the episode files");
@@ -242,7 +244,8 @@ int main(int argc, char** argv) {
         if (!result.error.empty()) failed = true;
         std::cout << (result.kept ? "episode " + std::to_string(result.index) + " -> " +
                                         result.path + ": " + result.report.Format()
-                                  : result.error.empty() ? "episode discarded" : result.error)
+                      : result.error.empty() ? "episode discarded"
+                                             : result.error)
                   << "\n";
       }
       std::cout << summary.events << " events, " << summary.invalid << " invalid; cameras";
@@ -276,8 +279,9 @@ int main(int argc, char** argv) {
             continue;
           }
           std::cout << partial << ": " << error.what()
-                    << (discard_empty ? "" : "; `msact-recorder repair --discard-empty " + partial +
-                                                 "` deletes it")
+                    << (discard_empty ? ""
+                                      : "; `msact-recorder repair --discard-empty " + partial +
+                                            "` deletes it")
                     << "\n";
           ++failures;
         } catch (const RepairError& error) {
@@ -303,8 +307,7 @@ int main(int argc, char** argv) {
       bench_config.storage = c.storage;
       bench_config.jpeg_input = c.jpeg_input;
       bench_config.jpeg_colour = c.colour;
-      std::cout << FormatBenchResult(bench_config,
-                                     RunRecorderBench(bench_config, &DefaultClock()))
+      std::cout << FormatBenchResult(bench_config, RunRecorderBench(bench_config, &DefaultClock()))
                 << std::flush;
     }
     return 0;

@@ -50,9 +50,9 @@ void QualityMeter::AddTick(int64_t utime, const std::vector<bool>& dropped,
 QualityReport QualityMeter::report() const {
   QualityReport report = report_;
   report.duration_s = (last_utime_ - first_utime_) / 1e6;
-  report.mean_rate_hz =
-      report.num_ticks >= 2 && report.duration_s > 0 ? (report.num_ticks - 1) / report.duration_s
-                                                     : 0;
+  report.mean_rate_hz = report.num_ticks >= 2 && report.duration_s > 0
+                            ? (report.num_ticks - 1) / report.duration_s
+                            : 0;
   if (state_latency_ms_.count > 0) {
     report.state_latency_mean_ms = state_latency_ms_.sum / state_latency_ms_.count;
     report.state_latency_max_ms = state_latency_ms_.max;

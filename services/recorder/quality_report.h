@@ -18,13 +18,13 @@ inline constexpr double kMinEpisodeRateHz = 42.0;
 /// end of each episode.
 struct QualityReport {
   int64_t num_ticks = 0;
-  double duration_s = 0;      ///< [s] first to last tick utime
-  double mean_rate_hz = 0;    ///< [Hz] (num_ticks - 1) / duration_s; 0 below two ticks
+  double duration_s = 0;              ///< [s] first to last tick utime
+  double mean_rate_hz = 0;            ///< [Hz] (num_ticks - 1) / duration_s; 0 below two ticks
   std::vector<double> worst_gaps_ms;  ///< [ms] largest intervals between ticks, largest first
-  int64_t dropped_ticks = 0;  ///< ticks where at least one camera had no fresh frame
+  int64_t dropped_ticks = 0;          ///< ticks where at least one camera had no fresh frame
   std::map<std::string, int64_t> dropped_frames;  ///< per camera
   std::map<std::string, int64_t> late_frames;     ///< per camera, frames that missed their tick
-  int64_t stale_action_ticks = 0;   ///< no recent command for the tick
+  int64_t stale_action_ticks = 0;                 ///< no recent command for the tick
   int64_t leader_action_ticks = 0;  ///< no command: the leader arm's position was the action
   int64_t state_seq_gaps = 0;       ///< states missing according to seq
   std::optional<double> state_latency_mean_ms, state_latency_max_ms;      ///< [ms] recv - utime
@@ -48,8 +48,8 @@ class QualityMeter {
   /// One tick: its state utime [us], per-camera dropped flags (config order), latencies [us].
   void AddTick(int64_t utime, const std::vector<bool>& dropped,
                std::optional<int64_t> state_latency_us = std::nullopt,
-               std::optional<int64_t> command_latency_us = std::nullopt,
-               bool action_stale = false, bool action_from_leader = false);
+               std::optional<int64_t> command_latency_us = std::nullopt, bool action_stale = false,
+               bool action_from_leader = false);
   void AddStateSeqGap(int64_t missing) { report_.state_seq_gaps += missing; }
   void SetLateFrames(const std::string& camera, int64_t count) {
     report_.late_frames[camera] = count;

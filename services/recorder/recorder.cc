@@ -51,8 +51,7 @@ void Recorder::Reject(const std::string& channel, const std::string& reason, int
   ++rejected_;
   int64_t suppressed = 0;
   if (reject_log_.ShouldLog(now_utime, &suppressed)) {
-    spdlog::warn("rejected message on {}: {} ({} similar suppressed)", channel, reason,
-                 suppressed);
+    spdlog::warn("rejected message on {}: {} ({} similar suppressed)", channel, reason, suppressed);
   }
 }
 
@@ -126,7 +125,8 @@ std::string Recorder::PendingReason() const {
   std::string missing;
   const auto& cameras = config_.alignment.camera_names;
   for (const std::string& name : assembler_.MissingCameras()) {
-    const int c = static_cast<int>(std::find(cameras.begin(), cameras.end(), name) - cameras.begin());
+    const int c =
+        static_cast<int>(std::find(cameras.begin(), cameras.end(), name) - cameras.begin());
     const std::string& rejection = assembler_.last_rejection(c);
     missing += (missing.empty() ? "" : ", ") + name +
                (rejection.empty() ? "" : " (its last frame was rejected: " + rejection + ")");
@@ -182,8 +182,8 @@ void Recorder::AppendTick(const AssembledTick& tick) {
   out.action = tick.action.data();
   std::vector<bool> dropped;
   for (const auto& frame : tick.frames) {
-    out.frames.push_back({frame.frame->data.data(), frame.frame->data.size(),
-                          frame.frame->is_jpeg, frame.frame->capture_utime, frame.dropped});
+    out.frames.push_back({frame.frame->data.data(), frame.frame->data.size(), frame.frame->is_jpeg,
+                          frame.frame->capture_utime, frame.dropped});
     dropped.push_back(frame.dropped);
   }
   try {
@@ -269,8 +269,8 @@ void Recorder::FailEpisode(const std::string& what) {
   std::string message = "episode " + std::to_string(index_) + ": " + ConciseError(what);
   const long long free_bytes = FreeBytes(config_.out_dir);
   if (free_bytes >= 0 && free_bytes < kDiskFullBytes) {
-    message += " [disk full: " + std::to_string(free_bytes) + " bytes free in " +
-               config_.out_dir + "]";
+    message +=
+        " [disk full: " + std::to_string(free_bytes) + " bytes free in " + config_.out_dir + "]";
   }
   EpisodeResult result;
   result.index = index_;

@@ -17,32 +17,32 @@ namespace msact::recorder {
 
 /// What the recorder writes and how it aligns ticks. Filled by main from flags.
 struct RecorderConfig {
-  std::string out_dir;  ///< episodes go to <out_dir>/episode_<N>.hdf5; created if absent
+  std::string out_dir;            ///< episodes go to <out_dir>/episode_<N>.hdf5; created if absent
   TickAlignmentConfig alignment;  ///< decode_jpeg is set from `storage` (raw: decode on arrival)
   ImageStorage storage = ImageStorage::kRaw;
-  int jpeg_quality = 90;             ///< 1..100, when storage is kJpeg and frames arrive raw
+  int jpeg_quality = 90;  ///< 1..100, when storage is kJpeg and frames arrive raw
   JpegColour jpeg_colour = JpegColour::kAloha;  ///< when storage is kJpeg
-  int flush_interval_ticks = 50;     ///< [ticks] a crash loses at most this many
-  bool sim = false;                  ///< ACT's `sim` attribute
-  std::string default_task;          ///< task attribute when a request names none
-  std::string robot_config_json;     ///< stored as `robot_config`
-  std::string source;                ///< stored as `msact_recorded_from`, e.g. "live", "import"
+  int flush_interval_ticks = 50;                ///< [ticks] a crash loses at most this many
+  bool sim = false;                             ///< ACT's `sim` attribute
+  std::string default_task;                     ///< task attribute when a request names none
+  std::string robot_config_json;                ///< stored as `robot_config`
+  std::string source;  ///< stored as `msact_recorded_from`, e.g. "live", "import"
 };
 
 /// One episode to record.
 struct EpisodeRequest {
-  int index = -1;          ///< -1: NextEpisodeIndex(out_dir)
-  std::string task;        ///< empty: RecorderConfig::default_task
-  int64_t num_ticks = 0;   ///< [ticks] stop after this many; 0: until Stop()
+  int index = -1;         ///< -1: NextEpisodeIndex(out_dir)
+  std::string task;       ///< empty: RecorderConfig::default_task
+  int64_t num_ticks = 0;  ///< [ticks] stop after this many; 0: until Stop()
 };
 
 /// How an episode ended.
 struct EpisodeResult {
   int index = 0;
-  std::string path;        ///< final file, or the partial file left after a write error
-  bool kept = false;       ///< false: discarded, or failed (see error)
+  std::string path;   ///< final file, or the partial file left after a write error
+  bool kept = false;  ///< false: discarded, or failed (see error)
   QualityReport report;
-  std::string error;       ///< empty unless writing failed
+  std::string error;  ///< empty unless writing failed
 };
 
 /// The episode state machine of msact-recorder: takes messages (from LCM or from a log) through

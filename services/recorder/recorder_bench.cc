@@ -7,9 +7,9 @@
 #include <random>
 #include <sstream>
 
+#include "services/common/episode_files.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
-#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 
 namespace msact::recorder {
@@ -44,8 +44,8 @@ std::vector<uint8_t> SyntheticFrame(int width, int height, int camera, int varia
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
       uint8_t* p = &data[(static_cast<size_t>(y) * width + x) * 3];
-      const bool in_square = x >= square_x && x < square_x + 40 && y >= square_y &&
-                             y < square_y + 40;
+      const bool in_square =
+          x >= square_x && x < square_x + 40 && y >= square_y && y < square_y + 40;
       p[0] = static_cast<uint8_t>(in_square ? 250 : (x * 255 / width + noise(*rng)));
       p[1] = static_cast<uint8_t>(in_square ? 40 : (y * 255 / height + noise(*rng)));
       p[2] = static_cast<uint8_t>((camera * 60 + variant * 8 + noise(*rng)) % 256);
@@ -67,8 +67,8 @@ RecorderBenchResult RunRecorderBench(const RecorderBenchConfig& config, Clock* c
   recorder_config.alignment.image_width_px = config.width;
   recorder_config.alignment.image_height_px = config.height;
   for (int c = 0; c < config.num_cameras; ++c) {
-    recorder_config.alignment.camera_names.push_back(
-        c < 4 ? aloha::CameraNames()[c] : "camera_" + std::to_string(c));
+    recorder_config.alignment.camera_names.push_back(c < 4 ? aloha::CameraNames()[c]
+                                                           : "camera_" + std::to_string(c));
   }
   fs::create_directories(config.out_dir);
   const int64_t index = NextEpisodeIndex(config.out_dir);
@@ -189,8 +189,7 @@ std::string FormatBenchResult(const RecorderBenchConfig& config,
       << (config.storage == ImageStorage::kJpeg
               ? (config.jpeg_colour == JpegColour::kAloha ? "JPEG (ALOHA colours)" : "JPEG as sent")
               : "raw")
-      << " storage, "
-      << config.ticks << " ticks (" << config.ticks / 50.0 << " s at 50 Hz)\n"
+      << " storage, " << config.ticks << " ticks (" << config.ticks / 50.0 << " s at 50 Hz)\n"
       << "  ticks written " << result.ticks_written << ", dropped " << result.ticks_dropped
       << " (queue " << config.queue_ticks << " ticks)\n"
       << "  per-tick processing [ms]: mean " << result.tick_mean_ms << ", p99 "
@@ -200,8 +199,7 @@ std::string FormatBenchResult(const RecorderBenchConfig& config,
   for (double mb : result.rss_mb) out << " " << mb;
   out << "; peak " << result.peak_rss_mb << "\n"
       << "  file " << result.file_mb << " MiB, write throughput " << result.write_mb_per_s
-      << " MiB/s, CPU " << result.cpu_percent << " % of one core over " << result.wall_s
-      << " s\n";
+      << " MiB/s, CPU " << result.cpu_percent << " % of one core over " << result.wall_s << " s\n";
   return out.str();
 }
 

@@ -35,14 +35,14 @@ RecorderService::RecorderService(LcmNode* node, Recorder* recorder)
         },
         kInputQueueCapacity);
   }
-  node_->Subscribe<recorder_control_t>(
-      kRecorderControlChannel, [this](const recorder_control_t& msg, const ReceiveInfo&) {
-        std::string error;
-        if (!ApplyControl(msg, recorder_, &error)) {
-          spdlog::warn("RECORDER_CONTROL refused: {}", error);
-          node_->CountError();
-        }
-      });
+  node_->Subscribe<recorder_control_t>(kRecorderControlChannel,
+                                       [this](const recorder_control_t& msg, const ReceiveInfo&) {
+                                         std::string error;
+                                         if (!ApplyControl(msg, recorder_, &error)) {
+                                           spdlog::warn("RECORDER_CONTROL refused: {}", error);
+                                           node_->CountError();
+                                         }
+                                       });
   UpdateHeartbeat();
 }
 

@@ -60,8 +60,8 @@ int64_t TicksOnDisk(const std::string& path, const EpisodeLayout& layout, int64_
       unsigned filter_mask = 0;
       haddr_t address = HADDR_UNDEF;
       hsize_t size = 0;
-      if (H5Dget_chunk_info_by_coord(dataset.get(), offset.data(), &filter_mask, &address,
-                                     &size) < 0 ||
+      if (H5Dget_chunk_info_by_coord(dataset.get(), offset.data(), &filter_mask, &address, &size) <
+              0 ||
           address == HADDR_UNDEF || address + size > file_size) {
         on_disk = t;
         break;

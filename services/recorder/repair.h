@@ -30,10 +30,10 @@ struct RepairResult {
 
 /// Turns the `.partial` file of an episode whose recorder died (SIGKILL, power loss, full disk)
 /// into a valid finished episode truncated to its last complete tick: a tick is kept when its
-/// data chunks lie inside the file on disk and read back (frames decoded); the ticks are rewritten through EpisodeWriter into
-/// `output_path` (default: the partial's name without `.partial`), marked with the root
-/// attributes `msact_repaired` = 1 and `msact_repair_note`, with a recomputed quality report.
-/// The partial file is deleted only after the repaired file is closed and renamed.
+/// data chunks lie inside the file on disk and read back (frames decoded); the ticks are rewritten
+/// through EpisodeWriter into `output_path` (default: the partial's name without `.partial`),
+/// marked with the root attributes `msact_repaired` = 1 and `msact_repair_note`, with a recomputed
+/// quality report. The partial file is deleted only after the repaired file is closed and renamed.
 ///
 /// Leaves nothing of its own behind when it fails (its staging file is removed, also one left
 /// by an earlier repair that was killed).

@@ -96,8 +96,7 @@ void TerminalSession::HandleResult(const EpisodeResult& result) {
 void TerminalSession::PrintProgress() {
   const int64_t now_ns = clock_->MonotonicNs();
   if (phase_ == Phase::kCountdown) {
-    const int64_t remaining_s =
-        static_cast<int64_t>(std::ceil((countdown_end_ns_ - now_ns) / 1e9));
+    const int64_t remaining_s = static_cast<int64_t>(std::ceil((countdown_end_ns_ - now_ns) / 1e9));
     if (remaining_s != last_printed_s_ && remaining_s > 0) {
       *out_ << "  " << remaining_s << "..." << std::endl;
       last_printed_s_ = remaining_s;

@@ -22,7 +22,8 @@ bool Reject(std::string* error, const std::string& reason) {
 }  // namespace
 
 TickAssembler::TickAssembler(const TickAlignmentConfig& config)
-    : config_(config), cameras_(config.camera_names.size()),
+    : config_(config),
+      cameras_(config.camera_names.size()),
       codec_(std::make_unique<ImageCodec>()) {
   if (config_.camera_names.empty()) throw std::invalid_argument("TickAssembler: no cameras");
   if (config_.frame_history < 2) throw std::invalid_argument("TickAssembler: frame_history < 2");
@@ -39,8 +40,8 @@ std::optional<AssembledTick> TickAssembler::AddState(const arm_state_t& state, i
     return std::nullopt;
   }
   if (state.utime <= last_state_utime_ && ++older_states_in_a_row_ < config_.clock_step_states) {
-    Reject(error, "state utime " + std::to_string(state.utime) +
-                      " is not after the previous state's");
+    Reject(error,
+           "state utime " + std::to_string(state.utime) + " is not after the previous state's");
     return std::nullopt;
   }
   // A stamp may run ahead of the wall clock (the sim's lockstep and fast modes stamp sim time),
@@ -117,8 +118,8 @@ bool TickAssembler::AddFrame(int camera_index, const image_t& image, int64_t rec
   const int width = config_.image_width_px, height = config_.image_height_px;
   if (image.width != width || image.height != height) {
     return reject("frame is " + std::to_string(image.height) + "x" + std::to_string(image.width) +
-                  ", the recorder expects " + std::to_string(height) + "x" +
-                  std::to_string(width) + " (--image)");
+                  ", the recorder expects " + std::to_string(height) + "x" + std::to_string(width) +
+                  " (--image)");
   }
   if (jpeg_in) {
     try {
@@ -128,9 +129,8 @@ bool TickAssembler::AddFrame(int camera_index, const image_t& image, int64_t rec
       int jpeg_width = 0, jpeg_height = 0;
       codec_->ReadJpegSize(image.data.data(), image.data.size(), &jpeg_width, &jpeg_height);
       if (jpeg_width != width || jpeg_height != height) {
-        return reject("JPEG is " + std::to_string(jpeg_height) + "x" +
-                      std::to_string(jpeg_width) + ", the message says " +
-                      std::to_string(height) + "x" + std::to_string(width));
+        return reject("JPEG is " + std::to_string(jpeg_height) + "x" + std::to_string(jpeg_width) +
+                      ", the message says " + std::to_string(height) + "x" + std::to_string(width));
       }
       if (config_.decode_jpeg) {
         codec_->DecodeJpeg(image.data.data(), image.data.size(), PixelFormat::kRgb8, &converted_);
@@ -243,7 +243,8 @@ void TickAssembler::ChooseAction(const PendingState& state, AssembledTick* tick)
     tick->command_latency_us = chosen->recv_utime - state.utime;
     tick->action_stale = state.utime - chosen->utime > config_.max_command_age_us &&
                          chosen->observation_utime != state.utime;
-  } else if (leader_position_ && std::abs(state.utime - leader_utime_) <= config_.max_command_age_us) {
+  } else if (leader_position_ &&
+             std::abs(state.utime - leader_utime_) <= config_.max_command_age_us) {
     tick->action = *leader_position_;
     tick->action_from_leader = true;
   } else {

@@ -62,18 +62,18 @@ struct StoredFrame {
 /// Frame pointers are borrowed from the TickAssembler and stay valid until its next
 /// Add*/Finalize call.
 struct AssembledTick {
-  int64_t utime = 0;  ///< [us since epoch] state utime
-  int64_t seq = 0;    ///< state seq
+  int64_t utime = 0;                              ///< [us since epoch] state utime
+  int64_t seq = 0;                                ///< state seq
   std::vector<float> qpos, qvel, effort, action;  ///< num_joints each
   struct Frame {
     const StoredFrame* frame = nullptr;  ///< never null once any frame of the camera arrived
     bool dropped = false;                ///< no fresh frame for this tick (missing or stale)
   };
-  std::vector<Frame> frames;  ///< one per camera, config order
-  int64_t state_latency_us = 0;    ///< state recv - state utime
+  std::vector<Frame> frames;                  ///< one per camera, config order
+  int64_t state_latency_us = 0;               ///< state recv - state utime
   std::optional<int64_t> command_latency_us;  ///< command recv - state utime; none: no command
-  bool action_stale = false;       ///< no command within max_command_age_us of the state
-  bool action_from_leader = false; ///< no command at all: the leader arm's position was used
+  bool action_stale = false;                  ///< no command within max_command_age_us of the state
+  bool action_from_leader = false;  ///< no command at all: the leader arm's position was used
 };
 
 /// Per-camera intake counters of a TickAssembler.
@@ -139,8 +139,8 @@ class TickAssembler {
     std::vector<float> position;
   };
   struct Camera {
-    std::deque<StoredFrame> history;  // sorted by capture_utime
-    std::vector<uint8_t> spare;       // recycled buffer of an evicted frame
+    std::deque<StoredFrame> history;      // sorted by capture_utime
+    std::vector<uint8_t> spare;           // recycled buffer of an evicted frame
     int64_t last_used_utime = INT64_MIN;  // capture utime of the frame the last tick used
     int64_t last_finished_tick_utime = INT64_MIN;
     std::string last_rejection;

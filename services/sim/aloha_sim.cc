@@ -6,7 +6,7 @@
 namespace msact::sim {
 namespace {
 
-constexpr const char* kArmJoints[6] = {"waist",       "shoulder",    "elbow",
+constexpr const char* kArmJoints[6] = {"waist",        "shoulder",    "elbow",
                                        "forearm_roll", "wrist_angle", "wrist_rotate"};
 constexpr const char* kSides[2] = {"left", "right"};
 // ACT's START_ARM_POSE finger slide position [m] (nearly closed).
@@ -53,9 +53,9 @@ MjModelPtr LoadModelXml(const std::string& xml) {
 }
 
 AlohaSim::AlohaSim(const SceneSource& source, TaskId task, const RobotConfig& robot)
-    : model_(source.file.empty()
-                 ? LoadModelXml(AlohaSceneXml(task, source.drive, DisturbanceXml(source.disturbance)))
-                 : LoadModelFile(source.file)),
+    : model_(source.file.empty() ? LoadModelXml(AlohaSceneXml(task, source.drive,
+                                                              DisturbanceXml(source.disturbance)))
+                                 : LoadModelFile(source.file)),
       data_(mj_makeData(model_.get())),
       disturbance_(source.disturbance, model_.get()),
       task_(task),
@@ -80,7 +80,8 @@ AlohaSim::AlohaSim(const SceneSource& source, TaskId task, const RobotConfig& ro
       throw SceneError("scene has no actuators on the " + std::string(kSides[side]) + " fingers");
     }
     arm.gripper_body = RequireId(m, mjOBJ_BODY, prefix + "gripper_link", "body");
-    const int mocap_body = mj_name2id(m, mjOBJ_BODY, (std::string("mocap_") + kSides[side]).c_str());
+    const int mocap_body =
+        mj_name2id(m, mjOBJ_BODY, (std::string("mocap_") + kSides[side]).c_str());
     arm.mocap = mocap_body >= 0 ? m->body_mocapid[mocap_body] : -1;
     if (source.drive == ArmDrive::kJointPosition) {
       for (int j = 0; j < 6; ++j) {

@@ -111,7 +111,7 @@ class AlohaSim {
     int finger_qpos = -1, finger_dof = -1;           // the "left_finger" slide of the arm
     int finger_actuator = -1, mirror_actuator = -1;  // left and right finger actuators
     int mocap = -1;
-    std::array<double, 3> weld_pos{};   // gripper pose relative to the mocap body at qpos0
+    std::array<double, 3> weld_pos{};  // gripper pose relative to the mocap body at qpos0
     std::array<double, 4> weld_quat{};
     int gripper_body = -1;
   };

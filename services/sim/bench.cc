@@ -63,10 +63,11 @@ void BenchScene(const std::string& scene_file, const BenchConfig& config,
   start = DefaultClock().MonotonicNs();
   for (int t = 0; t < kServiceTicks; ++t) service.RunTick();
   const double tick_ms = 1000 * Seconds(start) / kServiceTicks;
-  std::printf("  msact-sim --mode fast, %zu camera(s) %dx%d raw: %.0f ticks/s (%.2f ms a tick: "
-              "physics %.2f, rendering %.2f, the rest %.2f); realtime needs 50\n",
-              config.cameras.size(), height, width, 1000 / tick_ms, tick_ms, physics_ms_per_tick,
-              render_ms_per_tick, tick_ms - physics_ms_per_tick - render_ms_per_tick);
+  std::printf(
+      "  msact-sim --mode fast, %zu camera(s) %dx%d raw: %.0f ticks/s (%.2f ms a tick: "
+      "physics %.2f, rendering %.2f, the rest %.2f); realtime needs 50\n",
+      config.cameras.size(), height, width, 1000 / tick_ms, tick_ms, physics_ms_per_tick,
+      render_ms_per_tick, tick_ms - physics_ms_per_tick - render_ms_per_tick);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@ struct BenchConfig {
   std::vector<std::string> cameras = {"top"};  ///< rendered each tick in the tick-rate figure
   int image_width_px = 640;
   int image_height_px = 480;
-  int msaa_samples = -1;  ///< -1: each scene's own
+  int msaa_samples = -1;    ///< -1: each scene's own
   int scripted_seeds = 50;  ///< scripted episodes per task (built-in scene); 0: skip
 };
 

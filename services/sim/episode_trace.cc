@@ -34,13 +34,14 @@ nlohmann::json Pixels(const std::vector<std::array<double, 2>>& points) {
 }  // namespace
 
 EpisodeTracer::EpisodeTracer(LcmNode* node, std::string camera) : camera_(std::move(camera)) {
-  node->Subscribe<attention_points_t>(
-      kAttentionChannel,
-      [this](const attention_points_t& m, const ReceiveInfo&) { points_[m.observation_utime] = m; });
-  node->Subscribe<modality_attention_t>(
-      kModalityAttentionChannel, [this](const modality_attention_t& m, const ReceiveInfo&) {
-        modality_[m.observation_utime] = m;
-      });
+  node->Subscribe<attention_points_t>(kAttentionChannel,
+                                      [this](const attention_points_t& m, const ReceiveInfo&) {
+                                        points_[m.observation_utime] = m;
+                                      });
+  node->Subscribe<modality_attention_t>(kModalityAttentionChannel,
+                                        [this](const modality_attention_t& m, const ReceiveInfo&) {
+                                          modality_[m.observation_utime] = m;
+                                        });
 }
 
 void EpisodeTracer::BeginEpisode() {
@@ -78,7 +79,8 @@ void EpisodeTracer::OnObservation(const AlohaSim& sim, int camera_id, int64_t ob
   for (const auto& [a, b] : finger_geoms_) {
     if (a < 0 || b < 0) continue;
     double middle[3];
-    for (int i = 0; i < 3; ++i) middle[i] = 0.5 * (d->geom_xpos[3 * a + i] + d->geom_xpos[3 * b + i]);
+    for (int i = 0; i < 3; ++i)
+      middle[i] = 0.5 * (d->geom_xpos[3 * a + i] + d->geom_xpos[3 * b + i]);
     t.grippers_px.push_back(project(middle));
   }
   if (ticks_.empty() || sim.max_reward_stage() > last_stage_) frames_[t.tick] = frame;

@@ -21,7 +21,7 @@ struct TracedTick {
   int64_t tick = 0;
   int64_t observation_utime = 0;  ///< [us] the published observation's, which the policy's
                                   ///< messages name
-  int stage = 0;  ///< reward stage at this tick's observation
+  int stage = 0;                  ///< reward stage at this tick's observation
   std::vector<std::array<double, 2>> objects_px;   ///< task objects' centres
   std::vector<std::array<double, 2>> grippers_px;  ///< left, right: between the fingers
   std::vector<std::array<double, 2>> points_px;    ///< the policy's points; empty if none came
@@ -55,8 +55,8 @@ class EpisodeTracer {
   Image last_frame_;
   int64_t last_tick_ = -1;
   int last_stage_ = 0;
-  std::map<int64_t, attention_points_t> points_;       // by observation utime
-  std::map<int64_t, modality_attention_t> modality_;   // by observation utime
+  std::map<int64_t, attention_points_t> points_;      // by observation utime
+  std::map<int64_t, modality_attention_t> modality_;  // by observation utime
   const mjModel* finger_geoms_model_ = nullptr;
   std::vector<std::pair<int, int>> finger_geoms_;  ///< per arm, the two finger geoms (-1: none)
 };

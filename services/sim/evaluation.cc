@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
-#include <stdexcept>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 namespace msact::sim {
 namespace {

@@ -14,8 +14,8 @@ struct EpisodeOutcome {
   uint64_t seed = 0;
   int max_stage = 0;
   int64_t ticks = 0;
-  int64_t answered_ticks = 0;      ///< ticks a command answered in time
-  double mean_response_ms = 0;     ///< over answered ticks
+  int64_t answered_ticks = 0;   ///< ticks a command answered in time
+  double mean_response_ms = 0;  ///< over answered ticks
 };
 
 /// One column of the success table.

@@ -16,43 +16,84 @@ std::string ArmXml(const std::string& side) {
   x << R"(<body name=")" << p << R"(" childclass=")" << side << R"(_arm" pos=")"
     << (right ? "0.469" : "-0.469") << R"( 0.5 0")" << (right ? R"( euler="0 0 3.1416")" : "")
     << R"(>
-  <geom name=")" << p << R"(/1_base" type="box" pos="0 0.02 0.039" size="0.1 0.1 0.039" contype="0" conaffinity="0" material="arm_dark"/>
-  <body name=")" << p << R"(/shoulder_link" pos="0 0 0.079">
+  <geom name=")"
+    << p
+    << R"(/1_base" type="box" pos="0 0.02 0.039" size="0.1 0.1 0.039" contype="0" conaffinity="0" material="arm_dark"/>
+  <body name=")"
+    << p << R"(/shoulder_link" pos="0 0 0.079">
     <inertial pos="0.000259233 -3.3552e-06 0.0116129" quat="-0.476119 0.476083 0.52279 0.522826" mass="0.798614" diaginertia="0.00120156 0.00113744 0.0009388"/>
-    <joint name=")" << p << R"(/waist" axis="0 0 1" limited="true" range="-3.14158 3.14158" frictionloss="50"/>
-    <geom name=")" << p << R"(/2_shoulder" type="cylinder" pos="0 0 0.029" size="0.06 0.032" material="arm_dark"/>
-    <body name=")" << p << R"(/upper_arm_link" pos="0 0 0.04805">
+    <joint name=")"
+    << p << R"(/waist" axis="0 0 1" limited="true" range="-3.14158 3.14158" frictionloss="50"/>
+    <geom name=")"
+    << p << R"(/2_shoulder" type="cylinder" pos="0 0 0.029" size="0.06 0.032" material="arm_dark"/>
+    <body name=")"
+    << p << R"(/upper_arm_link" pos="0 0 0.04805">
       <inertial pos="0.0206949 4e-10 0.226459" quat="0 0.0728458 0 0.997343" mass="0.792592" diaginertia="0.00911338 0.008925 0.000759317"/>
-      <joint name=")" << p << R"(/shoulder" axis="0 1 0" limited="true" range="-1.85005 1.25664" frictionloss="60"/>
-      <geom name=")" << p << R"(/3_upper_arm" type="capsule" fromto="0 0 0.02 0.05955 0 0.3" size="0.03" material="arm"/>
-      <body name=")" << p << R"(/upper_forearm_link" pos="0.05955 0 0.3">
+      <joint name=")"
+    << p << R"(/shoulder" axis="0 1 0" limited="true" range="-1.85005 1.25664" frictionloss="60"/>
+      <geom name=")"
+    << p
+    << R"(/3_upper_arm" type="capsule" fromto="0 0 0.02 0.05955 0 0.3" size="0.03" material="arm"/>
+      <body name=")"
+    << p << R"(/upper_forearm_link" pos="0.05955 0 0.3">
         <inertial pos="0.105723 0 0" quat="-0.000621631 0.704724 0.0105292 0.709403" mass="0.322228" diaginertia="0.00144107 0.00134228 0.000152047"/>
-        <joint name=")" << p << R"(/elbow" axis="0 1 0" limited="true" range="-1.76278 1.6057" frictionloss="60"/>
-        <geom name=")" << p << R"(/4_upper_forearm" type="capsule" fromto="0.02 0 0 0.2 0 0" size="0.022" material="arm"/>
-        <body name=")" << p << R"(/lower_forearm_link" pos="0.2 0 0">
+        <joint name=")"
+    << p << R"(/elbow" axis="0 1 0" limited="true" range="-1.76278 1.6057" frictionloss="60"/>
+        <geom name=")"
+    << p
+    << R"(/4_upper_forearm" type="capsule" fromto="0.02 0 0 0.2 0 0" size="0.022" material="arm"/>
+        <body name=")"
+    << p << R"(/lower_forearm_link" pos="0.2 0 0">
           <inertial pos="0.0513477 0.00680462 0" quat="-0.702604 -0.0796724 -0.702604 0.0796724" mass="0.414823" diaginertia="0.0005911 0.000546493 0.000155707"/>
-          <joint name=")" << p << R"(/forearm_roll" axis="1 0 0" limited="true" range="-3.14158 3.14158" frictionloss="30"/>
-          <geom name=")" << p << R"(/5_lower_forearm" type="capsule" fromto="0.01 0 0 0.095 0 0" size="0.024" material="arm_dark"/>
-          <body name=")" << p << R"(/wrist_link" pos="0.1 0 0">
+          <joint name=")"
+    << p
+    << R"(/forearm_roll" axis="1 0 0" limited="true" range="-3.14158 3.14158" frictionloss="30"/>
+          <geom name=")"
+    << p
+    << R"(/5_lower_forearm" type="capsule" fromto="0.01 0 0 0.095 0 0" size="0.024" material="arm_dark"/>
+          <body name=")"
+    << p << R"(/wrist_link" pos="0.1 0 0">
             <inertial pos="0.046743 -7.6652e-06 0.010565" quat="-0.00100191 0.544586 0.0026583 0.8387" mass="0.115395" diaginertia="5.45707e-05 4.63101e-05 4.32692e-05"/>
-            <joint name=")" << p << R"(/wrist_angle" axis="0 1 0" limited="true" range="-1.8675 2.23402" frictionloss="30"/>
-            <geom name=")" << p << R"(/6_wrist" type="box" pos="0.03 0 0.007" size="0.03 0.027 0.027" material="arm"/>
-            <body name=")" << p << R"(/gripper_link" pos="0.069744 0 0">
+            <joint name=")"
+    << p << R"(/wrist_angle" axis="0 1 0" limited="true" range="-1.8675 2.23402" frictionloss="30"/>
+            <geom name=")"
+    << p << R"(/6_wrist" type="box" pos="0.03 0 0.007" size="0.03 0.027 0.027" material="arm"/>
+            <body name=")"
+    << p << R"(/gripper_link" pos="0.069744 0 0">
               <inertial pos="0.0395662 -2.56311e-07 0.00400649" quat="0.62033 0.619916 -0.339682 0.339869" mass="0.251652" diaginertia="0.000689546 0.000650316 0.000468142"/>
-              <joint name=")" << p << R"(/wrist_rotate" axis="1 0 0" limited="true" range="-3.14158 3.14158" frictionloss="30"/>
-              <body name=")" << p << R"(/camera_focus" pos="0.15 0 0.01"/>
-              <camera name=")" << side << R"(_wrist" pos="-0.1 0 0.16" fovy="20" mode="targetbody" target=")" << p << R"(/camera_focus"/>
-              <geom name=")" << p << R"(/7_gripper" type="box" pos="0.0214 0 0.0076" size="0.0214 0.02 0.0277" material="arm_dark"/>
-              <geom name=")" << p << R"(/9_gripper_bar" type="box" pos="0.0469 0 0" size="0.0296 0.075 0.035" material="arm"/>
-              <body name=")" << p << R"(/left_finger_link" pos="0.0687 0 0">
+              <joint name=")"
+    << p
+    << R"(/wrist_rotate" axis="1 0 0" limited="true" range="-3.14158 3.14158" frictionloss="30"/>
+              <body name=")"
+    << p << R"(/camera_focus" pos="0.15 0 0.01"/>
+              <camera name=")"
+    << side << R"(_wrist" pos="-0.1 0 0.16" fovy="20" mode="targetbody" target=")" << p
+    << R"(/camera_focus"/>
+              <geom name=")"
+    << p
+    << R"(/7_gripper" type="box" pos="0.0214 0 0.0076" size="0.0214 0.02 0.0277" material="arm_dark"/>
+              <geom name=")"
+    << p
+    << R"(/9_gripper_bar" type="box" pos="0.0469 0 0" size="0.0296 0.075 0.035" material="arm"/>
+              <body name=")"
+    << p << R"(/left_finger_link" pos="0.0687 0 0">
                 <inertial pos="0.017344 -0.0060692 0" quat="0.449364 0.449364 -0.54596 -0.54596" mass="0.034796" diaginertia="2.48003e-05 1.417e-05 1.20797e-05"/>
-                <joint name=")" << p << R"(/left_finger" axis="0 1 0" type="slide" limited="true" range="0.021 0.057" frictionloss="30"/>
-                <geom name=")" << p << R"(/10_left_gripper_finger" type="box" pos="0.04 -0.0164 0" size="0.045 0.006 0.0305" condim="4" solimp="2 1 0.01" solref="0.01 1" friction="1 0.005 0.0001" material="finger"/>
+                <joint name=")"
+    << p
+    << R"(/left_finger" axis="0 1 0" type="slide" limited="true" range="0.021 0.057" frictionloss="30"/>
+                <geom name=")"
+    << p
+    << R"(/10_left_gripper_finger" type="box" pos="0.04 -0.0164 0" size="0.045 0.006 0.0305" condim="4" solimp="2 1 0.01" solref="0.01 1" friction="1 0.005 0.0001" material="finger"/>
               </body>
-              <body name=")" << p << R"(/right_finger_link" pos="0.0687 0 0">
+              <body name=")"
+    << p << R"(/right_finger_link" pos="0.0687 0 0">
                 <inertial pos="0.017344 0.0060692 0" quat="0.44937 -0.44937 0.545955 -0.545955" mass="0.034796" diaginertia="2.48002e-05 1.417e-05 1.20798e-05"/>
-                <joint name=")" << p << R"(/right_finger" axis="0 1 0" type="slide" limited="true" range="-0.057 -0.021" frictionloss="30"/>
-                <geom name=")" << p << R"(/10_right_gripper_finger" type="box" pos="0.04 0.0164 0" size="0.045 0.006 0.0305" condim="4" solimp="2 1 0.01" solref="0.01 1" friction="1 0.005 0.0001" material="finger"/>
+                <joint name=")"
+    << p
+    << R"(/right_finger" axis="0 1 0" type="slide" limited="true" range="-0.057 -0.021" frictionloss="30"/>
+                <geom name=")"
+    << p
+    << R"(/10_right_gripper_finger" type="box" pos="0.04 0.0164 0" size="0.045 0.006 0.0305" condim="4" solimp="2 1 0.01" solref="0.01 1" friction="1 0.005 0.0001" material="finger"/>
               </body>
             </body>
           </body>
@@ -71,16 +112,27 @@ std::string ArmActuatorsXml(const std::string& side, bool with_arm_joints) {
   const std::string p = "vx300s_" + side;
   std::ostringstream x;
   if (with_arm_joints) {
-    x << R"(<position joint=")" << p << R"(/waist" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="800" forcelimited="true" forcerange="-150 150"/>
-<position joint=")" << p << R"(/shoulder" ctrllimited="true" ctrlrange="-1.85005 1.25664" kp="1600" forcelimited="true" forcerange="-300 300"/>
-<position joint=")" << p << R"(/elbow" ctrllimited="true" ctrlrange="-1.76278 1.6057" kp="800" forcelimited="true" forcerange="-100 100"/>
-<position joint=")" << p << R"(/forearm_roll" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="10" forcelimited="true" forcerange="-100 100"/>
-<position joint=")" << p << R"(/wrist_angle" ctrllimited="true" ctrlrange="-1.8675 2.23402" kp="50"/>
-<position joint=")" << p << R"(/wrist_rotate" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="20"/>
+    x << R"(<position joint=")" << p
+      << R"(/waist" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="800" forcelimited="true" forcerange="-150 150"/>
+<position joint=")"
+      << p
+      << R"(/shoulder" ctrllimited="true" ctrlrange="-1.85005 1.25664" kp="1600" forcelimited="true" forcerange="-300 300"/>
+<position joint=")"
+      << p
+      << R"(/elbow" ctrllimited="true" ctrlrange="-1.76278 1.6057" kp="800" forcelimited="true" forcerange="-100 100"/>
+<position joint=")"
+      << p
+      << R"(/forearm_roll" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="10" forcelimited="true" forcerange="-100 100"/>
+<position joint=")"
+      << p << R"(/wrist_angle" ctrllimited="true" ctrlrange="-1.8675 2.23402" kp="50"/>
+<position joint=")"
+      << p << R"(/wrist_rotate" ctrllimited="true" ctrlrange="-3.14158 3.14158" kp="20"/>
 )";
   }
-  x << R"(<position joint=")" << p << R"(/left_finger" ctrllimited="true" ctrlrange="0.021 0.057" kp="200"/>
-<position joint=")" << p << R"(/right_finger" ctrllimited="true" ctrlrange="-0.057 -0.021" kp="200"/>
+  x << R"(<position joint=")" << p
+    << R"(/left_finger" ctrllimited="true" ctrlrange="0.021 0.057" kp="200"/>
+<position joint=")"
+    << p << R"(/right_finger" ctrllimited="true" ctrlrange="-0.057 -0.021" kp="200"/>
 )";
   return x.str();
 }
@@ -94,30 +146,30 @@ std::string TaskObjectsXml(TaskId task) {
     x << R"(<body name="box" pos="0.2 0.5 0.05">
   <joint name="red_box_joint" type="free" frictionloss="0.01"/>
   <inertial pos="0 0 0" mass="0.05" diaginertia="0.002 0.002 0.002"/>
-  <geom name="red_box" type="box" size="0.02 0.02 0.02" )" << kObjectContact
-      << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
+  <geom name="red_box" type="box" size="0.02 0.02 0.02" )"
+      << kObjectContact << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
 </body>
 )";
   } else {
     x << R"(<body name="peg" pos="0.2 0.5 0.05">
   <joint name="red_peg_joint" type="free" frictionloss="0.01"/>
   <inertial pos="0 0 0" mass="0.05" diaginertia="0.002 0.002 0.002"/>
-  <geom name="red_peg" type="box" size="0.06 0.01 0.01" )" << kObjectContact
-      << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
+  <geom name="red_peg" type="box" size="0.06 0.01 0.01" )"
+      << kObjectContact << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
 </body>
 <body name="socket" pos="-0.2 0.5 0.05">
   <joint name="blue_socket_joint" type="free" frictionloss="0.01"/>
   <inertial pos="0 0 0" mass="0.05" diaginertia="0.002 0.002 0.002"/>
-  <geom name="socket-1" type="box" pos="0 0 -0.02" size="0.06 0.018 0.002" )" << kObjectContact
-      << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
-  <geom name="socket-2" type="box" pos="0 0 0.02" size="0.06 0.018 0.002" )" << kObjectContact
-      << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
-  <geom name="socket-3" type="box" pos="0 0.02 0" size="0.06 0.002 0.018" )" << kObjectContact
-      << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
-  <geom name="socket-4" type="box" pos="0 -0.02 0" size="0.06 0.002 0.018" )" << kObjectContact
-      << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
-  <geom name="pin" type="box" size="0.04 0.01 0.01" )" << kObjectContact
-      << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
+  <geom name="socket-1" type="box" pos="0 0 -0.02" size="0.06 0.018 0.002" )"
+      << kObjectContact << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
+  <geom name="socket-2" type="box" pos="0 0 0.02" size="0.06 0.018 0.002" )"
+      << kObjectContact << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
+  <geom name="socket-3" type="box" pos="0 0.02 0" size="0.06 0.002 0.018" )"
+      << kObjectContact << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
+  <geom name="socket-4" type="box" pos="0 -0.02 0" size="0.06 0.002 0.018" )"
+      << kObjectContact << R"( friction="1 0.05 0.001" rgba="0 0 1 1"/>
+  <geom name="pin" type="box" size="0.04 0.01 0.01" )"
+      << kObjectContact << R"( friction="1 0.005 0.0001" rgba="1 0 0 1"/>
 </body>
 )";
   }

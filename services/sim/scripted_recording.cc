@@ -9,8 +9,7 @@ ScriptedRecorder::ScriptedRecorder(const ScriptedRecordingConfig& config, const 
       robot_(robot),
       sim_(std::make_unique<AlohaSim>(SceneSource{}, config.task, robot)),
       renderer_(std::make_unique<OffscreenRenderer>(sim_->model(), config.image_width_px,
-                                                     config.image_height_px,
-                                                     config.msaa_samples)) {
+                                                    config.image_height_px, config.msaa_samples)) {
   for (const auto& name : config.cameras) {
     const int id = sim_->CameraId(name);
     if (id < 0) throw std::invalid_argument("the scene has no camera '" + name + "'");

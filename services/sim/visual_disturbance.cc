@@ -139,7 +139,8 @@ void VisualDisturbance::Reset(uint64_t seed, const std::vector<ObjectPose>& obje
       break;
   }
   for (int l = 0; l < model_->nlight; ++l) {
-    for (int c = 0; c < 3; ++c) model_->light_diffuse[3 * l + c] = light_diffuse_[3 * l + c] * gain[c];
+    for (int c = 0; c < 3; ++c)
+      model_->light_diffuse[3 * l + c] = light_diffuse_[3 * l + c] * gain[c];
   }
   for (int c = 0; c < 3; ++c) {
     model_->vis.headlight.ambient[c] = headlight_ambient_[c] * gain[c];

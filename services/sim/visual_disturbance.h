@@ -53,7 +53,7 @@ class VisualDisturbance {
  private:
   Disturbance disturbance_;
   mjModel* model_;
-  std::vector<int> geoms_;          // the disturbance's own geoms
+  std::vector<int> geoms_;            // the disturbance's own geoms
   std::vector<float> light_diffuse_;  // the scene's, 3 per light
   float headlight_ambient_[3];
   float headlight_diffuse_[3];

@@ -102,8 +102,8 @@ class Fields {
     // Deadlines are computed in int64 nanoseconds: 1e10 s would overflow them (and the
     // supervisor would kill at once instead of waiting).
     if (*seconds > kMaxDurationS) {
-      Fail(*node, key, "must be at most " + std::to_string(static_cast<int>(kMaxDurationS)) +
-                           " s (a week)");
+      Fail(*node, key,
+           "must be at most " + std::to_string(static_cast<int>(kMaxDurationS)) + " s (a week)");
     }
     return static_cast<int64_t>(std::llround(*seconds * 1000));
   }

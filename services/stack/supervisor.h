@@ -53,8 +53,8 @@ struct SupervisorConfig {
 /// Snapshot of one supervised service, for the supervisor's heartbeat metrics.
 struct SupervisedStatus {
   std::string name;
-  int restarts = 0;   ///< starts after the first
-  std::string phase;  ///< waiting, running, restart-pending, stopping, exited
+  int restarts = 0;       ///< starts after the first
+  std::string phase;      ///< waiting, running, restart-pending, stopping, exited
   bool finished = false;  ///< exited with code 0 and not restarted: a job that is done
 };
 

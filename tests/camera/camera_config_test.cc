@@ -40,7 +40,8 @@ TEST(CameraConfigTest, ParsesAFileWithDefaultsFromTheTopLevel) {
        "width_px": 1280, "height_px": 720, "frame_rate_hz": 60, "request_mjpeg": false},
       {"name": "left_wrist", "source": "file", "path": "demo.avi", "loop": false},
       {"name": "front"}
-    ]})", "inline");
+    ]})",
+                                                          "inline");
   EXPECT_DOUBLE_EQ(config.rate_hz, 30);
   EXPECT_EQ(config.encoding, OutputEncoding::kRgb8);
   EXPECT_EQ(config.jpeg_quality, 75);
@@ -64,12 +65,12 @@ TEST(CameraConfigTest, ParsesAFileWithDefaultsFromTheTopLevel) {
 TEST(CameraConfigTest, FileErrorsNameTheOriginAndTheCamera) {
   EXPECT_NE(ConfigErrorOf([] { CameraConfigFromJson("{", "cams.json"); }).find("cams.json"),
             std::string::npos);
-  EXPECT_NE(ConfigErrorOf([] { CameraConfigFromJson(R"({"cameras": 3})", "f"); })
-                .find("'cameras' must be an array"),
+  EXPECT_NE(ConfigErrorOf([] {
+              CameraConfigFromJson(R"({"cameras": 3})", "f");
+            }).find("'cameras' must be an array"),
             std::string::npos);
-  const std::string typo = ConfigErrorOf([] {
-    CameraConfigFromJson(R"({"cameras": [{"name": "front", "widht_px": 320}]})", "f");
-  });
+  const std::string typo = ConfigErrorOf(
+      [] { CameraConfigFromJson(R"({"cameras": [{"name": "front", "widht_px": 320}]})", "f"); });
   EXPECT_NE(typo.find("camera front"), std::string::npos) << typo;
   EXPECT_NE(typo.find("widht_px"), std::string::npos) << typo;
   EXPECT_NE(ConfigErrorOf([] {
@@ -80,11 +81,13 @@ TEST(CameraConfigTest, FileErrorsNameTheOriginAndTheCamera) {
               CameraConfigFromJson(R"({"cameras": [{"name": "top", "source": "usb"}]})", "f");
             }).find("source 'usb'"),
             std::string::npos);
-  EXPECT_NE(ConfigErrorOf([] { CameraConfigFromJson(R"({"rate": 50, "cameras": []})", "f"); })
-                .find("unknown key 'rate'"),
+  EXPECT_NE(ConfigErrorOf([] {
+              CameraConfigFromJson(R"({"rate": 50, "cameras": []})", "f");
+            }).find("unknown key 'rate'"),
             std::string::npos);
-  EXPECT_NE(ConfigErrorOf([] { LoadCameraConfigFile("/nonexistent/cameras.json"); })
-                .find("/nonexistent/cameras.json"),
+  EXPECT_NE(ConfigErrorOf([] {
+              LoadCameraConfigFile("/nonexistent/cameras.json");
+            }).find("/nonexistent/cameras.json"),
             std::string::npos);
 }
 
@@ -101,8 +104,7 @@ TEST(CameraConfigTest, ParsesCommandLineCameras) {
   c = ParseCameraSpec("right_wrist=file:/tmp/a=b.avi");
   EXPECT_EQ(c.source, SourceKind::kVideoFile);
   EXPECT_EQ(c.path, "/tmp/a=b.avi");
-  EXPECT_NE(ConfigErrorOf([] { ParseCameraSpec("top"); }).find("NAME=pattern"),
-            std::string::npos);
+  EXPECT_NE(ConfigErrorOf([] { ParseCameraSpec("top"); }).find("NAME=pattern"), std::string::npos);
   EXPECT_NE(ConfigErrorOf([] { ParseCameraSpec("top=webcam"); }).find("camera top"),
             std::string::npos);
 }

@@ -129,12 +129,12 @@ TEST_F(CameraProcessTest, PatternAndFileCamerasArriveDecodableGaplessAndCaptureS
                                        if (m.service == "msact-camera") beats.push_back(m);
                                      });
   const std::string log = (dir_ / "camera.log").string();
-  const pid_t camera = Spawn({MSACT_CAMERA_EXE, "run", "--lcm-url", url, "--camera", "top=pattern",
-                              "--camera", "front=file:" + video, "--rate-hz",
-                              std::to_string(kRateHz), "--frame-rate-hz",
-                              std::to_string(kFrameRateHz), "--width-px", std::to_string(kWidth),
-                              "--height-px", std::to_string(kHeight)},
-                             log);
+  const pid_t camera =
+      Spawn({MSACT_CAMERA_EXE, "run", "--lcm-url", url, "--camera", "top=pattern", "--camera",
+             "front=file:" + video, "--rate-hz", std::to_string(kRateHz), "--frame-rate-hz",
+             std::to_string(kFrameRateHz), "--width-px", std::to_string(kWidth), "--height-px",
+             std::to_string(kHeight)},
+            log);
   ASSERT_GT(camera, 0);
   const int64_t deadline = dut.clock().MonotonicNs() + 30'000'000'000LL;
   const auto have_all = [&] {
@@ -215,9 +215,8 @@ TEST_F(CameraProcessTest, BadConfigurationsExitWithAnErrorNamingTheCamera) {
       << output;
   EXPECT_EQ(RunToExit({"run", "--camera", "top=pattern", "--camera", "top=pattern"}, &output), 1);
   EXPECT_NE(output.find("camera 'top' is configured twice"), std::string::npos) << output;
-  EXPECT_EQ(RunToExit({"run", "--camera", "left_wrist=/dev/null", "--lcm-url", UniqueUrl()},
-                      &output),
-            1);
+  EXPECT_EQ(
+      RunToExit({"run", "--camera", "left_wrist=/dev/null", "--lcm-url", UniqueUrl()}, &output), 1);
   EXPECT_NE(output.find("left_wrist: cannot open /dev/null as a V4L2 capture device"),
             std::string::npos)
       << output;

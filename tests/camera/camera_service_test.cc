@@ -91,8 +91,8 @@ constexpr double kSlowFps = 10;
 TEST_F(CameraServiceTest, MjpegFramesArePublishedAsDelivered) {
   config_.cameras = {SmallCamera("top", kSlowFps)};
   std::vector<std::unique_ptr<CameraSource>> sources;
-  sources.push_back(std::make_unique<ScriptedSource>(config_.cameras[0], /*jpeg=*/true,
-                                                     &control_, &node_.clock()));
+  sources.push_back(std::make_unique<ScriptedSource>(config_.cameras[0], /*jpeg=*/true, &control_,
+                                                     &node_.clock()));
   Listen("top");
   CameraService dut(config_, std::move(sources), &node_);
   RunUntil(&dut, [&] { return frames_["top"].size() >= 15; });
@@ -113,8 +113,8 @@ TEST_F(CameraServiceTest, AStalledCameraIsReportedReopenedAndTheOthersKeepRunnin
   config_.cameras = {SmallCamera("top", kSlowFps), SmallCamera("front", kSlowFps)};
   std::vector<std::unique_ptr<CameraSource>> sources;
   sources.push_back(std::make_unique<PatternSource>(config_.cameras[0], &node_.clock()));
-  sources.push_back(std::make_unique<ScriptedSource>(config_.cameras[1], /*jpeg=*/false,
-                                                     &control_, &node_.clock()));
+  sources.push_back(std::make_unique<ScriptedSource>(config_.cameras[1], /*jpeg=*/false, &control_,
+                                                     &node_.clock()));
   Listen("top");
   Listen("front");
   CameraService dut(config_, std::move(sources), &node_);
@@ -125,8 +125,7 @@ TEST_F(CameraServiceTest, AStalledCameraIsReportedReopenedAndTheOthersKeepRunnin
   size_t top_frames_while_away = 0;
   size_t front_frames_before = 0;
   const auto degraded_naming_front = [&] {
-    return !beats_.empty() &&
-           beats_.back().state == service_heartbeat_t::STATE_DEGRADED &&
+    return !beats_.empty() && beats_.back().state == service_heartbeat_t::STATE_DEGRADED &&
            beats_.back().state_detail.find("front: no frame for") != std::string::npos &&
            Metric(beats_.back(), "front.stalled") == 1.0;
   };
@@ -201,16 +200,16 @@ TEST_F(CameraServiceTest, HeartbeatCarriesEveryCamerasAccounting) {
   });
   ASSERT_GE(beats_.size(), 4u);
   EXPECT_EQ(+beats_.back().state, +service_heartbeat_t::STATE_STOPPING);  // Run() said goodbye
-  const service_heartbeat_t& beat = beats_[beats_.size() - 2];  // the last full window
+  const service_heartbeat_t& beat = beats_[beats_.size() - 2];            // the last full window
   EXPECT_EQ(+beat.state, +service_heartbeat_t::STATE_RUNNING);
   EXPECT_EQ(beat.service, "msact-camera-test");
   for (const char* name : {"top", "left_wrist"}) {
     const std::string camera = name;
     for (const char* metric :
-         {"delivered_hz", "published", "device_gap_frames", "service_drop_frames",
-          "corrupt_frames", "encode_us_mean", "encode_us_max", "latency_us_p50",
-          "latency_us_p99", "frame_bytes_mean", "cpu_percent", "stalled", "since_frame_ms",
-          "device_errors", "reopens", "estimated_timestamps"}) {
+         {"delivered_hz", "published", "device_gap_frames", "service_drop_frames", "corrupt_frames",
+          "encode_us_mean", "encode_us_max", "latency_us_p50", "latency_us_p99", "frame_bytes_mean",
+          "cpu_percent", "stalled", "since_frame_ms", "device_errors", "reopens",
+          "estimated_timestamps"}) {
       EXPECT_GE(Metric(beat, camera + "." + metric), 0.0) << camera << "." << metric;
     }
     EXPECT_GT(Metric(beat, camera + ".frame_bytes_mean"), 0.0);

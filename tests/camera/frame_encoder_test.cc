@@ -82,8 +82,8 @@ TEST(FrameEncoderTest, RawFramesAreEncodedOrConverted) {
   image_t decoded;
   ASSERT_EQ(rgb.Encode(&mjpeg, &decoded).status, EncodeStatus::kOk);
   EXPECT_EQ(+decoded.pixel_format, +image_t::PIXEL_FORMAT_RGB8);
-  EXPECT_EQ(ReadFrameCounter(ImageView{kWidth, kHeight, PixelFormat::kRgb8, kWidth * 3,
-                                       decoded.data.data()}),
+  EXPECT_EQ(ReadFrameCounter(
+                ImageView{kWidth, kHeight, PixelFormat::kRgb8, kWidth * 3, decoded.data.data()}),
             10);
 }
 

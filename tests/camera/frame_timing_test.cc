@@ -64,9 +64,9 @@ TEST(FrameTimingTest, TimestampCounterShowsFramesTheDeviceDidNotDeliver) {
   TimestampFrameCounter dut(30);  // 33.3 ms nominal
   EXPECT_EQ(dut.Next(1'000'000), 0);
   EXPECT_EQ(dut.Next(1'033'400), 1);
-  EXPECT_EQ(dut.Next(1'066'000), 2);  // jitter stays one step
-  EXPECT_EQ(dut.Next(1'133'000), 4);  // the camera halved its rate: one frame missing
-  EXPECT_EQ(dut.Next(1'133'500), 5);  // back to back: still a step
+  EXPECT_EQ(dut.Next(1'066'000), 2);   // jitter stays one step
+  EXPECT_EQ(dut.Next(1'133'000), 4);   // the camera halved its rate: one frame missing
+  EXPECT_EQ(dut.Next(1'133'500), 5);   // back to back: still a step
   EXPECT_EQ(dut.Next(2'133'500), 35);  // a second away (re-open): 29 missing
 }
 

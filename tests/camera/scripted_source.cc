@@ -13,7 +13,10 @@ constexpr int64_t kStallWaitNs = 20'000'000;
 
 ScriptedSource::ScriptedSource(const CameraConfig& camera, bool jpeg, ScriptControl* control,
                                Clock* clock)
-    : camera_(camera), jpeg_(jpeg), control_(control), clock_(clock),
+    : camera_(camera),
+      jpeg_(jpeg),
+      control_(control),
+      clock_(clock),
       pacer_(camera.frame_rate_hz, clock) {
   if (!jpeg_) return;
   ImageCodec codec;

@@ -24,7 +24,7 @@ enum class ScriptMode {
 /// Shared between the test and the source (owned by the test, outlives the source).
 struct ScriptControl {
   std::atomic<ScriptMode> mode{ScriptMode::kDeliver};
-  std::atomic<int> opens{0};         ///< successful
+  std::atomic<int> opens{0};  ///< successful
   std::atomic<int> failed_opens{0};
   std::atomic<int> closes{0};
   std::atomic<int64_t> frames{0};

@@ -13,8 +13,8 @@ namespace {
 TEST(TestPatternTest, CounterReadsBackRawAndThroughJpeg) {
   ImageCodec codec;
   std::mt19937_64 rng(7);
-  for (const auto& [width, height] : {std::pair{640, 480}, std::pair{160, 120},
-                                      std::pair{128, 96}}) {
+  for (const auto& [width, height] :
+       {std::pair{640, 480}, std::pair{160, 120}, std::pair{128, 96}}) {
     for (int trial = 0; trial < 20; ++trial) {
       const int64_t index = static_cast<int64_t>(rng() & 0xffffffffULL);
       Image frame;

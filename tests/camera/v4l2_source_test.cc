@@ -39,8 +39,8 @@ TEST(V4l2SourceTest, MissingDeviceNamesTheCameraAndThePath) {
 TEST(V4l2SourceTest, SomethingThatIsNotACameraIsRefused) {
   EXPECT_NE(OpenError("/dev/null").find("left_wrist: cannot open /dev/null as a V4L2 capture"),
             std::string::npos);
-  const std::string file = std::filesystem::temp_directory_path() /
-                           ("msact_v4l2_test_" + std::to_string(getpid()));
+  const std::string file =
+      std::filesystem::temp_directory_path() / ("msact_v4l2_test_" + std::to_string(getpid()));
   { std::ofstream(file) << "plain file"; }
   EXPECT_NE(OpenError(file).find("as a V4L2 capture device"), std::string::npos);
   std::filesystem::remove(file);

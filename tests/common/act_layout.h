@@ -29,12 +29,13 @@ inline void ExpectActRawLayout(const std::string& path, hsize_t ticks, hsize_t j
     size_t type_size;
   };
   std::vector<Expected> expected;
-  for (const char* name : {"/observations/qpos", "/observations/qvel", "/observations/effort",
-                           "/action"}) {
+  for (const char* name :
+       {"/observations/qpos", "/observations/qvel", "/observations/effort", "/action"}) {
     expected.push_back({name, {ticks, joints}, H5T_FLOAT, 4});
   }
   for (const auto& camera : cameras) {
-    expected.push_back({"/observations/images/" + camera, {ticks, height, width, 3}, H5T_INTEGER, 1});
+    expected.push_back(
+        {"/observations/images/" + camera, {ticks, height, width, 3}, H5T_INTEGER, 1});
   }
   for (const Expected& e : expected) {
     SCOPED_TRACE(e.name);

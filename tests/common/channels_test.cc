@@ -15,10 +15,9 @@ TEST(ChannelsTest, CameraChannelsAreThePrefixAndTheUpperCaseName) {
 
 TEST(ChannelsTest, EveryChannelHasItsOwnName) {
   const std::set<std::string> names = {
-      kStateChannel,         kLeaderStateChannel,       kCommandChannel,
-      kChunkChannel,         kAttentionChannel,         kModalityAttentionChannel,
-      kPolicyStatusChannel,  kSimControlChannel,        kSimTaskStatusChannel,
-      kRecorderControlChannel, kRecorderStatusChannel,  kHeartbeatChannel,
+      kStateChannel,         kLeaderStateChannel,       kCommandChannel,        kChunkChannel,
+      kAttentionChannel,     kModalityAttentionChannel, kPolicyStatusChannel,   kSimControlChannel,
+      kSimTaskStatusChannel, kRecorderControlChannel,   kRecorderStatusChannel, kHeartbeatChannel,
       kNetCheckProbeChannel, kNetCheckEchoChannel};
   EXPECT_EQ(names.size(), 14u);
   for (const std::string& name : names) {

@@ -84,8 +84,8 @@ attention_points_t MakeAttention() {
   m.frame_utime = {9};
   m.points_xy = {{{0.1f, 0.2f}, {0.3f, 0.4f}}};
   m.points_px = {{{64.f, 96.f}, {192.f, 192.f}}};
-  m.future_xy = {{{{0.1f, 0.2f}, {0.3f, 0.4f}}, {{0.1f, 0.2f}, {0.3f, 0.4f}},
-                  {{0.5f, 0.6f}, {0.7f, 0.8f}}}};
+  m.future_xy = {
+      {{{0.1f, 0.2f}, {0.3f, 0.4f}}, {{0.1f, 0.2f}, {0.3f, 0.4f}}, {{0.5f, 0.6f}, {0.7f, 0.8f}}}};
   return m;
 }
 

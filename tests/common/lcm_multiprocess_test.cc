@@ -20,17 +20,17 @@ TEST(LcmMultiprocessTest, MessagesHeartbeatsAndSeqGapsCrossProcesses) {
   LcmNode dut(url, "msact-multiprocess-test");
   std::vector<arm_state_t> states;
   std::vector<service_heartbeat_t> beats;
-  dut.Subscribe<arm_state_t>("ALOHA_STATE", [&](const arm_state_t& m, const ReceiveInfo&) {
-    states.push_back(m);
-  });
+  dut.Subscribe<arm_state_t>(
+      "ALOHA_STATE", [&](const arm_state_t& m, const ReceiveInfo&) { states.push_back(m); });
   dut.Subscribe<service_heartbeat_t>("SERVICE_HEARTBEAT",
                                      [&](const service_heartbeat_t& m, const ReceiveInfo&) {
                                        if (m.service == "msact-lcm-test-peer") beats.push_back(m);
                                      });
   constexpr int kCount = 60;
   constexpr int kSkipEvery = 10;  // seq numbers 10, 21, 32, 43, 54 are never sent: 5 gaps
-  const pid_t peer = SpawnProcess({MSACT_LCM_TEST_PEER, "--url", url, "--count", std::to_string(kCount),
-                            "--skip-every", std::to_string(kSkipEvery), "--period-ms", "20"});
+  const pid_t peer =
+      SpawnProcess({MSACT_LCM_TEST_PEER, "--url", url, "--count", std::to_string(kCount),
+                    "--skip-every", std::to_string(kSkipEvery), "--period-ms", "20"});
   ASSERT_GT(peer, 0);
   // 60 messages at 20 ms take 1.2 s; wait up to 10 s for them and two heartbeats.
   const int64_t deadline = dut.clock().MonotonicNs() + 10'000'000'000LL;

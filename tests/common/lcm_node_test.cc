@@ -131,9 +131,7 @@ TEST(LcmNodeUrlTest, FlagWinsOverEnvironmentWinsOverDefault) {
   unsetenv("LCM_DEFAULT_URL");
 }
 
-TEST(LcmNodeUrlTest, BadUrlThrows) {
-  EXPECT_THROW(LcmNode("nonsense://", "msact-test"), LcmError);
-}
+TEST(LcmNodeUrlTest, BadUrlThrows) { EXPECT_THROW(LcmNode("nonsense://", "msact-test"), LcmError); }
 
 // #15.13: asking for more receive buffer than net.core.rmem_max made LCM warn in every
 // process of a stack (six times in the quick start); the request is fitted to the host.

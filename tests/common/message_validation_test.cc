@@ -76,7 +76,6 @@ TEST(MessageValidationTest, LengthMismatchIsRejected) {
   image.row_stride = 13;  // longer than all the data
   EXPECT_NE(Validate(image), "");
 
-
   action_chunk_t chunk;
   chunk.utime = 1;
   chunk.step_period_us = 20000;

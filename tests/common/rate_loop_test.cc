@@ -35,7 +35,7 @@ TEST(RateLoopTest, ReportsOverrunsAndSkipsMissedDeadlines) {
   }
   const RateLoopStats stats = dut.stats();
   EXPECT_EQ(stats.ticks, 50);
-  EXPECT_EQ(stats.overruns, 9);        // the overrun after tick 49 is never waited for
+  EXPECT_EQ(stats.overruns, 9);  // the overrun after tick 49 is never waited for
   // The work starts on a tick, so it ends 25 ms past the next deadline: one deadline missed.
   EXPECT_EQ(stats.skipped_ticks, 9);
   EXPECT_GT(stats.mean_period_us, kPeriodUs);

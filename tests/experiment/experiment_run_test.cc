@@ -24,7 +24,8 @@ std::string ToyProtocol(const std::string& lcm_url, const std::string& lr = "1e-
   return std::string(R"(
 output_dir = "out"
 tasks = ["transfer_cube"]
-lcm_url = ")") + lcm_url + R"("
+lcm_url = ")") +
+         lcm_url + R"("
 [demonstrations]
 episodes = 2
 episode_ticks = 40
@@ -33,7 +34,8 @@ image = "48x64"
 model_config = ")" MSACT_TINY_MODEL R"("
 steps = 60
 batch = 2
-lr = )" + lr + R"(
+lr = )" + lr +
+         R"(
 threads = 1
 checkpoint_interval = 20
 validation_interval = 20
@@ -55,10 +57,11 @@ class ExperimentRunTest : public ::testing::Test {
  protected:
   /// Starts `msact-experiment run` on dir/protocol.toml, stdout and stderr to dir/run<N>.log.
   pid_t Start(const fs::path& dir) {
-    const std::string log = (dir / ("run" + std::to_string(runs_[dir.string()]++) + ".log")).string();
+    const std::string log =
+        (dir / ("run" + std::to_string(runs_[dir.string()]++) + ".log")).string();
     return SpawnProcess({"/bin/sh", "-c",
-                         "exec " MSACT_EXPERIMENT_BINARY " run " + (dir / "protocol.toml").string() +
-                             " >" + log + " 2>&1"});
+                         "exec " MSACT_EXPERIMENT_BINARY " run " +
+                             (dir / "protocol.toml").string() + " >" + log + " 2>&1"});
   }
   int Run(const fs::path& dir) { return WaitProcess(Start(dir)); }
 
@@ -92,8 +95,8 @@ class ExperimentRunTest : public ::testing::Test {
             Read(out / "eval/transfer_cube" / variant / leaf / "summary.json"));
         text += summary["stages"].dump() + "\n";
         for (const auto& e : summary["per_episode"]) {
-          text += e["seed"].dump() + " " + e["max_reward_stage"].dump() + " " +
-                  e["ticks"].dump() + "\n";
+          text += e["seed"].dump() + " " + e["max_reward_stage"].dump() + " " + e["ticks"].dump() +
+                  "\n";
         }
       }
     }
@@ -113,13 +116,13 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
   }
   ASSERT_EQ(Run(straight), 0) << Read(straight / "run0.log");
   const fs::path out = straight / "out";
-  for (const char* made : {"report.md", "results.json", "learning_transfer_cube.png",
-                           "loss_transfer_cube.png", "demos/transfer_cube/episode_1.hdf5",
-                           "train/transfer_cube/msact/final/config.json",
-                           "eval/transfer_cube/msact/analysis/traces/episode_1000/trace.json",
-                           "eval/transfer_cube/msact/analysis/traces/episode_1000/frame_0.ppm",
-                           "attention_transfer_cube_msact.png",
-                           "intensity_transfer_cube_msact.png", "intensity_transfer_cube_act.png"}) {
+  for (const char* made :
+       {"report.md", "results.json", "learning_transfer_cube.png", "loss_transfer_cube.png",
+        "demos/transfer_cube/episode_1.hdf5", "train/transfer_cube/msact/final/config.json",
+        "eval/transfer_cube/msact/analysis/traces/episode_1000/trace.json",
+        "eval/transfer_cube/msact/analysis/traces/episode_1000/frame_0.ppm",
+        "attention_transfer_cube_msact.png", "intensity_transfer_cube_msact.png",
+        "intensity_transfer_cube_act.png"}) {
     EXPECT_TRUE(fs::exists(out / made)) << made;
   }
   const std::string report = Read(out / "report.md");
@@ -140,9 +143,9 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
   EXPECT_GT(results["tasks"]["transfer_cube"]["final_validation_loss"]["act"].get<double>(), 0);
 
   // Killed mid-training (after a checkpoint), then mid-evaluation (after an episode).
-  KillWhenExists(Start(resumed),
-                 resumed / "out/train/transfer_cube/msact/checkpoints/step_00000020/"
-                           "training_state.json");
+  KillWhenExists(Start(resumed), resumed /
+                                     "out/train/transfer_cube/msact/checkpoints/step_00000020/"
+                                     "training_state.json");
   KillWhenExists(Start(resumed),
                  resumed / "out/eval/transfer_cube/msact/clean/episodes/episode_1000.json");
   EXPECT_FALSE(fs::exists(resumed / "out/eval/transfer_cube/msact/clean/summary.json"));

@@ -103,7 +103,8 @@ TEST_F(ProtocolTest, HashChangesWithWhatResultsDependOnOnly) {
   Protocol pretrained = Parse(text);
   UsePretrainedBackbone(&pretrained, (dir_.path() / "model.json").string());
   EXPECT_NE(pretrained.hash, hash);
-  EXPECT_EQ(pretrained.variants[1].training.resnet18_weights, (dir_.path() / "model.json").string());
+  EXPECT_EQ(pretrained.variants[1].training.resnet18_weights,
+            (dir_.path() / "model.json").string());
   // The model file counts by its contents.
   std::ofstream(dir_.path() / "model.json") << R"({"hidden_dim": 64})";
   EXPECT_NE(Parse(text).hash, hash);
@@ -141,7 +142,8 @@ TEST_F(ProtocolTest, PlanOrdersStagesSoEachVariantsCleanResultComesEarly) {
     }
   }
   const Stage& tint = stages[7];
-  EXPECT_EQ(EvaluatedCheckpoint(tint), (dir_.path() / "out/train/transfer_cube/act/final").string());
+  EXPECT_EQ(EvaluatedCheckpoint(tint),
+            (dir_.path() / "out/train/transfer_cube/act/final").string());
   const std::vector<std::string> argv = StageCommand(p, tint, {"/bin", "udpm://x"});
   EXPECT_EQ(argv[0], "/bin/msact-sim");
   EXPECT_EQ(argv.back(), "tint");

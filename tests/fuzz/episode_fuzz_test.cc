@@ -30,8 +30,7 @@ struct Outcome {
 };
 
 // Runs `args` with output to `log`, killing it after `timeout_s`.
-Outcome RunBounded(const std::vector<std::string>& args, const std::string& log,
-                   double timeout_s) {
+Outcome RunBounded(const std::vector<std::string>& args, const std::string& log, double timeout_s) {
   const auto start = std::chrono::steady_clock::now();
   const pid_t pid = fork();
   if (pid == 0) {
@@ -58,8 +57,7 @@ Outcome RunBounded(const std::vector<std::string>& args, const std::string& log,
   }
   outcome.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   outcome.max_rss_kb = usage.ru_maxrss;
-  outcome.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;
 }
 
@@ -90,9 +88,9 @@ TEST(EpisodeFuzzTest, DamagedEpisodesGetAnAnswerWithinTimeAndMemoryAndAreNeverCa
   testing::ScopedTempDir dir("msact_episode_fuzz");
   const fs::path demos = dir.path() / "demos";
   ASSERT_EQ(testing::WaitProcess(testing::SpawnProcess(
-                {MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes",
-                 "1", "--episode-ticks", "60", "--out", demos.string(), "--cameras", "top",
-                 "--image", "48x64", "--log-level", "warn"})),
+                {MSACT_SIM_BINARY, "record-scripted", "--task", "transfer_cube", "--episodes", "1",
+                 "--episode-ticks", "60", "--out", demos.string(), "--cameras", "top", "--image",
+                 "48x64", "--log-level", "warn"})),
             0);
   const std::string good = (demos / "episode_0.hdf5").string();
   ASSERT_TRUE(fs::exists(good));
@@ -138,8 +136,7 @@ TEST(EpisodeFuzzTest, DamagedEpisodesGetAnAnswerWithinTimeAndMemoryAndAreNeverCa
     SCOPED_TRACE("file " + std::to_string(f) + ": " + what);
     const std::string log = (case_dir / "tool.log").string();
 
-    const Outcome verify =
-        RunBounded({MSACT_DATASET_BINARY, "verify", case_dir.string()}, log, 60);
+    const Outcome verify = RunBounded({MSACT_DATASET_BINARY, "verify", case_dir.string()}, log, 60);
     EXPECT_GE(verify.exit_code, 0) << "verify was killed: " << ReadFile(log);
     if (what != "bytes overwritten") {
       // Overwritten bytes may land in unused space; every other damage must be found.
@@ -162,12 +159,31 @@ TEST(EpisodeFuzzTest, DamagedEpisodesGetAnAnswerWithinTimeAndMemoryAndAreNeverCa
                 static_cast<long long>(verify.max_rss_kb / 1024), repair.exit_code,
                 static_cast<long long>(repair.max_rss_kb / 1024));
     if (f >= kTrainedFiles) continue;
-    const Outcome train = RunBounded(
-        {MSACT_POLICY_BINARY, "train", "--episodes", case_dir.string(), "--output",
-         (case_dir / "run").string(), "--variant", "act", "--cameras", "top", "--image",
-         "48x64", "--model-config", model, "--steps", "1", "--batch", "2", "--threads", "1",
-         "--validation-fraction", "0", "--log-level", "warn"},
-        log, 120);
+    const Outcome train = RunBounded({MSACT_POLICY_BINARY,
+                                      "train",
+                                      "--episodes",
+                                      case_dir.string(),
+                                      "--output",
+                                      (case_dir / "run").string(),
+                                      "--variant",
+                                      "act",
+                                      "--cameras",
+                                      "top",
+                                      "--image",
+                                      "48x64",
+                                      "--model-config",
+                                      model,
+                                      "--steps",
+                                      "1",
+                                      "--batch",
+                                      "2",
+                                      "--threads",
+                                      "1",
+                                      "--validation-fraction",
+                                      "0",
+                                      "--log-level",
+                                      "warn"},
+                                     log, 120);
     EXPECT_GE(train.exit_code, 0) << "train was killed: " << ReadFile(log);
     std::printf("file %d, %-18s train exit %d (%.1f s, %lld MB)\n", f, what.c_str(),
                 train.exit_code, train.seconds, static_cast<long long>(train.max_rss_kb / 1024));

@@ -36,14 +36,30 @@ class MessageMutator {
   Datagram Next() {
     Datagram datagram;
     switch (Pick(8)) {
-      case 0: datagram = Encode(Pick(2) ? "ALOHA_STATE" : "ALOHA_LEADER_STATE", State()); break;
-      case 1: datagram = Encode("ALOHA_COMMAND", Command()); break;
-      case 2: datagram = Encode("CAMERA_TOP", Image()); break;
-      case 3: datagram = Encode("POLICY_CHUNK", Chunk()); break;
-      case 4: datagram = Encode("RECORDER_CONTROL", RecorderControl()); break;
-      case 5: datagram = Encode("SIM_CONTROL", SimControl()); break;
-      case 6: datagram = Encode("SIM_TASK_STATUS", TaskStatus()); break;
-      default: datagram = Encode("SERVICE_HEARTBEAT", Heartbeat()); break;
+      case 0:
+        datagram = Encode(Pick(2) ? "ALOHA_STATE" : "ALOHA_LEADER_STATE", State());
+        break;
+      case 1:
+        datagram = Encode("ALOHA_COMMAND", Command());
+        break;
+      case 2:
+        datagram = Encode("CAMERA_TOP", Image());
+        break;
+      case 3:
+        datagram = Encode("POLICY_CHUNK", Chunk());
+        break;
+      case 4:
+        datagram = Encode("RECORDER_CONTROL", RecorderControl());
+        break;
+      case 5:
+        datagram = Encode("SIM_CONTROL", SimControl());
+        break;
+      case 6:
+        datagram = Encode("SIM_TASK_STATUS", TaskStatus());
+        break;
+      default:
+        datagram = Encode("SERVICE_HEARTBEAT", Heartbeat());
+        break;
     }
     if (Pick(2) == 0) MutateBytes(&datagram.bytes);
     return datagram;
@@ -53,13 +69,26 @@ class MessageMutator {
   int Pick(int n) { return std::uniform_int_distribution<int>(0, n - 1)(random_); }
 
   int64_t Int64() {
-    static const int64_t kValues[] = {0, -1, 1, std::numeric_limits<int64_t>::min(),
-                                      std::numeric_limits<int64_t>::max(), 1'000'000'000'000'000,
+    static const int64_t kValues[] = {0,
+                                      -1,
+                                      1,
+                                      std::numeric_limits<int64_t>::min(),
+                                      std::numeric_limits<int64_t>::max(),
+                                      1'000'000'000'000'000,
                                       -1'000'000'000'000'000};
     return Pick(3) == 0 ? static_cast<int64_t>(random_()) << 20 : kValues[Pick(7)];
   }
   int32_t Int32() {
-    static const int32_t kValues[] = {0, -1, 1, 2, 3, 14, 160, 480, 640, 36'092'163,
+    static const int32_t kValues[] = {0,
+                                      -1,
+                                      1,
+                                      2,
+                                      3,
+                                      14,
+                                      160,
+                                      480,
+                                      640,
+                                      36'092'163,
                                       std::numeric_limits<int32_t>::min(),
                                       std::numeric_limits<int32_t>::max()};
     return kValues[Pick(12)];
@@ -83,10 +112,14 @@ class MessageMutator {
   }
   std::string Text() {
     switch (Pick(4)) {
-      case 0: return "policy";
-      case 1: return "";
-      case 2: return std::string(Pick(2) ? 70'000 : 300, 'x');
-      default: return std::string("\xff\xfe\0bad", 6);
+      case 0:
+        return "policy";
+      case 1:
+        return "";
+      case 2:
+        return std::string(Pick(2) ? 70'000 : 300, 'x');
+      default:
+        return std::string("\xff\xfe\0bad", 6);
     }
   }
   std::vector<double> Doubles(int32_t count) {

@@ -1,8 +1,8 @@
 #include "services/policy/model/host_memory.h"
 
 #include <gtest/gtest.h>
-#include <torch/torch.h>
 #include <malloc.h>
+#include <torch/torch.h>
 
 #include <cstdlib>
 #include <cstring>

@@ -108,8 +108,8 @@ TEST_F(MsactModelTest, AttentionPointsAgreeBetweenSmallAndLargeBatches) {
     const torch::Tensor frames = torch::randint(
         0, 256, {70, 3, c.attention_image_height_px, c.attention_image_width_px}, torch::kUInt8);
     const torch::Tensor large = dut->ExtractPoints(0, frames);
-    const torch::Tensor small = torch::cat(
-        {dut->ExtractPoints(0, frames.slice(0, 0, 35)), dut->ExtractPoints(0, frames.slice(0, 35))});
+    const torch::Tensor small = torch::cat({dut->ExtractPoints(0, frames.slice(0, 0, 35)),
+                                            dut->ExtractPoints(0, frames.slice(0, 35))});
     EXPECT_LT((large - small).abs().max().item<double>(), 1e-4) << ToString(variant);
   }
 }
@@ -274,7 +274,8 @@ TEST_F(MsactModelTest, ModalityIntensityDividesTheDecodersAttentionAmongItsInput
       for (int64_t i = 0; i < kBatch; ++i) {
         double total = 0;
         for (size_t m = 0; m < names.size(); ++m) {
-          const double intensity = out.modality_intensity[i][static_cast<int64_t>(m)].item<double>();
+          const double intensity =
+              out.modality_intensity[i][static_cast<int64_t>(m)].item<double>();
           EXPECT_GE(intensity, 0);
           total += intensity * static_cast<double>(out.modality_token_counts[m]);
         }

@@ -24,8 +24,8 @@ constexpr int kJoints = 3;  // the disc's (x, y) and a constant third joint
 // Writes the synthetic scene as ACT-format episodes: qpos = the disc's position now, action =
 // its position at t + 1, third joint constant 0.5.
 // `edit` (optional) may change episode e's qpos and action at tick t before they are written.
-using TickEdit = std::function<void(size_t e, int64_t t, std::vector<float>* qpos,
-                                    std::vector<float>* action)>;
+using TickEdit =
+    std::function<void(size_t e, int64_t t, std::vector<float>* qpos, std::vector<float>* action)>;
 void WriteEpisodes(const fs::path& dir, const std::vector<SyntheticEpisode>& episodes, bool sim,
                    ImageStorage storage, const TickEdit& edit = nullptr) {
   fs::create_directories(dir);

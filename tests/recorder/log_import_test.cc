@@ -8,8 +8,8 @@
 
 #include "services/common/episode_files.h"
 #include "services/recorder/recorder_service.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact::recorder {
 namespace {
@@ -22,9 +22,7 @@ constexpr int kHeight = 12;
 
 class LogImportTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    log_path_ = (dir_ / "traffic.lcmlog").string();
-  }
+  void SetUp() override { log_path_ = (dir_ / "traffic.lcmlog").string(); }
 
   RecorderConfig Config(const std::string& out) const {
     RecorderConfig config;

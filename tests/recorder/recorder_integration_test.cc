@@ -17,9 +17,9 @@
 #include <sstream>
 #include <thread>
 
+#include "services/common/episode_files.h"
 #include "services/common/lcm_node.h"
 #include "services/recorder/dataset_tools.h"
-#include "services/common/episode_files.h"
 #include "services/recorder/repair.h"
 #include "tests/recorder/test_traffic.h"
 
@@ -110,9 +110,16 @@ class RecorderIntegrationTest : public ::testing::Test {
   }
 
   pid_t StartPublisher(const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {MSACT_RECORDER_TEST_PUBLISHER, "--url", url_,
-                                     "--cameras", "top,front", "--jpeg-cameras", "front",
-                                     "--width", std::to_string(kWidth), "--height",
+    std::vector<std::string> args = {MSACT_RECORDER_TEST_PUBLISHER,
+                                     "--url",
+                                     url_,
+                                     "--cameras",
+                                     "top,front",
+                                     "--jpeg-cameras",
+                                     "front",
+                                     "--width",
+                                     std::to_string(kWidth),
+                                     "--height",
                                      std::to_string(kHeight)};
     args.insert(args.end(), extra.begin(), extra.end());
     const pid_t pid = Spawn(args);
@@ -121,8 +128,15 @@ class RecorderIntegrationTest : public ::testing::Test {
   }
   std::vector<std::string> Recorder(const std::string& mode, const std::string& out,
                                     const std::vector<std::string>& extra = {}) const {
-    std::vector<std::string> args = {MSACT_RECORDER_BIN, mode, "--lcm-url", url_, "--out", out,
-                                     "--cameras", "top,front", "--image",
+    std::vector<std::string> args = {MSACT_RECORDER_BIN,
+                                     mode,
+                                     "--lcm-url",
+                                     url_,
+                                     "--out",
+                                     out,
+                                     "--cameras",
+                                     "top,front",
+                                     "--image",
                                      std::to_string(kHeight) + "x" + std::to_string(kWidth)};
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
@@ -173,9 +187,10 @@ TEST_F(RecorderIntegrationTest, RecordsEpisodesFromLiveTrafficAndResumesAfterThe
   const pid_t publisher = StartPublisher();
   const std::string out = (dir_ / "episodes").string();
   const std::string log = (dir_ / "recorder.log").string();
-  pid_t recorder = Spawn(Recorder("record", out, {"--episodes", "2", "--duration", "1s",
-                                                  "--countdown", "0.2s", "--sim"}),
-                         {log});
+  pid_t recorder =
+      Spawn(Recorder("record", out,
+                     {"--episodes", "2", "--duration", "1s", "--countdown", "0.2s", "--sim"}),
+            {log});
   ASSERT_EQ(Wait(recorder, 30), 0) << ReadFile(log);
   EXPECT_NE(ReadFile(log).find("2 episode(s) kept"), std::string::npos) << ReadFile(log);
   const int64_t first0 = ExpectMatchesPublished(EpisodePath(out, 0), 50);
@@ -184,9 +199,9 @@ TEST_F(RecorderIntegrationTest, RecordsEpisodesFromLiveTrafficAndResumesAfterThe
   EXPECT_TRUE(EpisodeReader(EpisodePath(out, 0)).metadata().sim);
 
   // A second session resumes at episode 2, this time storing JPEG (ALOHA's compress).
-  recorder = Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "0.5s",
-                                            "--countdown", "0", "--storage", "jpeg",
-                                            "--jpeg-colour", "standard"}),
+  recorder = Spawn(Recorder("record", out,
+                            {"--episodes", "1", "--duration", "0.5s", "--countdown", "0",
+                             "--storage", "jpeg", "--jpeg-colour", "standard"}),
                    {log});
   ASSERT_EQ(Wait(recorder, 30), 0) << ReadFile(log);
   ExpectMatchesPublished(EpisodePath(out, 2), 25);
@@ -209,9 +224,9 @@ TEST_F(RecorderIntegrationTest, SigkillMidEpisodeKeepsEarlierEpisodesAndRepairTr
                                       seen = true;
                                     });
   const std::string out = (dir_ / "episodes").string();
-  const pid_t recorder = Spawn(Recorder("record", out, {"--episodes", "3", "--duration", "2s",
-                                                        "--countdown", "0.2s", "--flush-ticks",
-                                                        "10"}));
+  const pid_t recorder = Spawn(Recorder(
+      "record", out,
+      {"--episodes", "3", "--duration", "2s", "--countdown", "0.2s", "--flush-ticks", "10"}));
   children_.push_back(recorder);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (!(seen && last.episode_index == 2 && last.state == recorder_status_t::STATE_RECORDING &&
@@ -263,9 +278,9 @@ TEST_F(RecorderIntegrationTest, KilledAtRandomPointsLosesNothingFinishedAndEvery
     // The first kill comes within the first flush interval (0.2 s at 10 ticks).
     const int delay = kill_index == 0 ? 100 : delay_ms(random);
     SCOPED_TRACE("kill " + std::to_string(kill_index) + " after " + std::to_string(delay) + " ms");
-    const pid_t recorder = Spawn(Recorder("record", out, {"--episodes", "3", "--duration", "1s",
-                                                          "--countdown", "0", "--flush-ticks",
-                                                          "10"}));
+    const pid_t recorder = Spawn(Recorder(
+        "record", out,
+        {"--episodes", "3", "--duration", "1s", "--countdown", "0", "--flush-ticks", "10"}));
     children_.push_back(recorder);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay));
     Stop(recorder, SIGKILL);
@@ -274,9 +289,8 @@ TEST_F(RecorderIntegrationTest, KilledAtRandomPointsLosesNothingFinishedAndEvery
       if (!entry.partial) continue;
       ++partials;
       const std::string log = (dir_ / "repair.log").string();
-      EXPECT_EQ(Wait(Spawn({MSACT_RECORDER_BIN, "repair", "--discard-empty", entry.path}, {log}),
-                     30),
-                0)
+      EXPECT_EQ(
+          Wait(Spawn({MSACT_RECORDER_BIN, "repair", "--discard-empty", entry.path}, {log}), 30), 0)
           << ReadFile(log);
       EXPECT_FALSE(fs::exists(entry.path)) << ReadFile(log);
     }
@@ -307,8 +321,9 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   if (mounted) mount_point_ = out;
   const pid_t publisher = StartPublisher();
   const std::string log = (dir_ / "recorder.log").string();
-  ASSERT_EQ(Wait(Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "1s",
-                                                "--countdown", "0", "--flush-ticks", "5"}),
+  ASSERT_EQ(Wait(Spawn(Recorder("record", out,
+                                {"--episodes", "1", "--duration", "1s", "--countdown", "0",
+                                 "--flush-ticks", "5"}),
                        {log}),
                  30),
             0)
@@ -317,9 +332,9 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   SpawnOptions limited{log, RLIM_INFINITY};
   if (!mounted) limited.max_file_bytes = first_size / 2;
   // 4 s of episode: far more than is left on the tmpfs, or than the size limit allows.
-  const int status = Wait(Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "4s",
-                                                         "--countdown", "0", "--flush-ticks",
-                                                         "5"}),
+  const int status = Wait(Spawn(Recorder("record", out,
+                                         {"--episodes", "1", "--duration", "4s", "--countdown", "0",
+                                          "--flush-ticks", "5"}),
                                 limited),
                           30);
   const std::string text = ReadFile(log);
@@ -347,8 +362,9 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
 
   // A new episode on the full disk fails at once and leaves no empty .partial behind.
   const pid_t publisher_again = StartPublisher();
-  EXPECT_EQ(Wait(Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "1s",
-                                                "--countdown", "0", "--flush-ticks", "5"}),
+  EXPECT_EQ(Wait(Spawn(Recorder("record", out,
+                                {"--episodes", "1", "--duration", "1s", "--countdown", "0",
+                                 "--flush-ticks", "5"}),
                        {log}),
                  30),
             1);
@@ -363,9 +379,8 @@ TEST_F(RecorderIntegrationTest, DroppedAndLateFramesAreCountedExactly) {
   const std::string out = (dir_ / "episodes").string();
   const std::string log = (dir_ / "recorder.log").string();
   // The recorder first, so that the recording starts at the publisher's first ticks.
-  const pid_t recorder = Spawn(Recorder("record", out, {"--episodes", "1", "--duration", "3s",
-                                                        "--countdown", "0"}),
-                               {log});
+  const pid_t recorder = Spawn(
+      Recorder("record", out, {"--episodes", "1", "--duration", "3s", "--countdown", "0"}), {log});
   children_.push_back(recorder);
   {
     LcmNode node(url_, "recorder-integration-test");
@@ -380,8 +395,8 @@ TEST_F(RecorderIntegrationTest, DroppedAndLateFramesAreCountedExactly) {
   }
   const std::set<std::pair<std::string, int64_t>> dropped = {
       {"top", 30}, {"top", 31}, {"front", 40}, {"front", 35}, {"top", 45}};
-  StartPublisher({"--withhold", "top:30,top:31,front:40", "--delay", "front:35", "--stale",
-                  "top:45"});
+  StartPublisher(
+      {"--withhold", "top:30,top:31,front:40", "--delay", "front:35", "--stale", "top:45"});
   ASSERT_EQ(Wait(recorder, 30), 0) << ReadFile(log);
   Forget(recorder);
 
@@ -419,7 +434,8 @@ TEST_F(RecorderIntegrationTest, DroppedAndLateFramesAreCountedExactly) {
 TEST_F(RecorderIntegrationTest, ImportOfAnLcmLoggerLogEqualsTheLiveRecording) {
   const pid_t publisher = StartPublisher();
   const std::string log_file = (dir_ / "traffic.lcmlog").string();
-  const pid_t logger = Spawn({"/usr/bin/lcm-logger", "--lcm-url=" + url_, "--quiet", "-f", log_file});
+  const pid_t logger =
+      Spawn({"/usr/bin/lcm-logger", "--lcm-url=" + url_, "--quiet", "-f", log_file});
   children_.push_back(logger);
   const std::string live = (dir_ / "live").string();
   const pid_t recorder = Spawn(Recorder("run", live));
@@ -428,10 +444,9 @@ TEST_F(RecorderIntegrationTest, ImportOfAnLcmLoggerLogEqualsTheLiveRecording) {
   LcmNode node(url_, "recorder-integration-test");
   std::vector<recorder_status_t> statuses;
   bool recorder_up = false;
-  node.Subscribe<recorder_status_t>("RECORDER_STATUS",
-                                    [&](const recorder_status_t& m, const ReceiveInfo&) {
-                                      statuses.push_back(m);
-                                    });
+  node.Subscribe<recorder_status_t>(
+      "RECORDER_STATUS",
+      [&](const recorder_status_t& m, const ReceiveInfo&) { statuses.push_back(m); });
   node.Subscribe<service_heartbeat_t>("SERVICE_HEARTBEAT",
                                       [&](const service_heartbeat_t& m, const ReceiveInfo&) {
                                         recorder_up |= m.service == "msact-recorder";
@@ -464,11 +479,12 @@ TEST_F(RecorderIntegrationTest, ImportOfAnLcmLoggerLogEqualsTheLiveRecording) {
 
   const std::string imported = (dir_ / "imported").string();
   const std::string import_log = (dir_ / "import.log").string();
-  ASSERT_EQ(Wait(Spawn({MSACT_RECORDER_BIN, "import", log_file, "--out", imported, "--cameras",
-                        "top,front", "--image", std::to_string(kHeight) + "x" + std::to_string(kWidth)},
-                       {import_log}),
-                 30),
-            0)
+  ASSERT_EQ(
+      Wait(Spawn({MSACT_RECORDER_BIN, "import", log_file, "--out", imported, "--cameras",
+                  "top,front", "--image", std::to_string(kHeight) + "x" + std::to_string(kWidth)},
+                 {import_log}),
+           30),
+      0)
       << ReadFile(import_log);
   EXPECT_NE(ReadFile(import_log).find("from RECORDER_CONTROL"), std::string::npos);
   ExpectMatchesPublished(EpisodePath(live, 0), 50);

@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact::recorder {
 namespace {
@@ -25,10 +25,9 @@ class RecorderServiceTest : public ::testing::Test {
     config.alignment.image_height_px = 6;
     recorder_ = std::make_unique<Recorder>(config);
     dut_ = std::make_unique<RecorderService>(&node_, recorder_.get());
-    node_.Subscribe<recorder_status_t>(kRecorderStatusChannel,
-                                       [this](const recorder_status_t& m, const ReceiveInfo&) {
-                                         statuses_.push_back(m);
-                                       });
+    node_.Subscribe<recorder_status_t>(
+        kRecorderStatusChannel,
+        [this](const recorder_status_t& m, const ReceiveInfo&) { statuses_.push_back(m); });
   }
 
   void PublishTicks(int n) {

@@ -8,11 +8,11 @@
 #include <filesystem>
 #include <fstream>
 
-#include "services/recorder/dataset_tools.h"
 #include "services/common/episode_files.h"
+#include "services/recorder/dataset_tools.h"
 #include "services/recorder/recorder.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact::recorder {
 namespace {
@@ -25,8 +25,7 @@ constexpr int kHeight = 12;
 
 class RepairTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-  }
+  void SetUp() override {}
 
   // A child process records `ticks` ticks (flushing every 5) and dies without closing, as a
   // SIGKILLed recorder does.

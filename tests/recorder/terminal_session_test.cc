@@ -7,8 +7,8 @@
 #include <sstream>
 
 #include "services/common/episode_files.h"
-#include "tests/recorder/test_traffic.h"
 #include "tests/common/test_support.h"
+#include "tests/recorder/test_traffic.h"
 
 namespace msact::recorder {
 namespace {

@@ -69,8 +69,8 @@ int main(int argc, char** argv) {
       const bool jpeg =
           std::find(jpeg_cameras.begin(), jpeg_cameras.end(), name) != jpeg_cameras.end();
       const int64_t capture = stale_frames.count({name, k}) ? utime - 100'000 : utime;
-      image_t frame = test_traffic::Frame(&codec, k, static_cast<int>(c), name, width, height,
-                                          jpeg, capture);
+      image_t frame =
+          test_traffic::Frame(&codec, k, static_cast<int>(c), name, width, height, jpeg, capture);
       if (delayed.count({name, k})) {
         delayed_now.push_back(std::move(frame));
       } else {
@@ -78,7 +78,8 @@ int main(int argc, char** argv) {
       }
     }
     node.PublishAsIs("ALOHA_STATE", test_traffic::State(k, utime));
-    for (const image_t& frame : held_back) node.PublishAsIs(CameraChannel(frame.camera_name), frame);
+    for (const image_t& frame : held_back)
+      node.PublishAsIs(CameraChannel(frame.camera_name), frame);
     held_back = std::move(delayed_now);
     node.PublishAsIs("ALOHA_COMMAND", test_traffic::Command(k, utime));
     node.HandleFor(0);

@@ -74,8 +74,8 @@ inline std::vector<uint8_t> JpegPixels(ImageCodec* codec, int64_t k, int camera,
                            kJpegQuality);
 }
 
-inline image_t Frame(ImageCodec* codec, int64_t k, int camera, const std::string& name,
-                     int width, int height, bool jpeg, int64_t capture_utime) {
+inline image_t Frame(ImageCodec* codec, int64_t k, int camera, const std::string& name, int width,
+                     int height, bool jpeg, int64_t capture_utime) {
   image_t image;
   image.utime = capture_utime;
   image.seq = k;

@@ -32,7 +32,9 @@ class TickAssemblerTest : public ::testing::Test {
   std::optional<AssembledTick> State(int64_t k) {
     return dut_.AddState(test_traffic::State(k, Utime(k)), Utime(k) + 300);
   }
-  void Command(int64_t k) { ASSERT_TRUE(dut_.AddCommand(test_traffic::Command(k, Utime(k)), Utime(k) + 2000)); }
+  void Command(int64_t k) {
+    ASSERT_TRUE(dut_.AddCommand(test_traffic::Command(k, Utime(k)), Utime(k) + 2000));
+  }
 
   // A finished tick with copies of its frames (the assembler's pointers are valid only until
   // its next call).
@@ -233,7 +235,8 @@ TEST_F(TickAssemblerTest, AStateFromTheFutureOrAClockStepBackDoesNotStopTheTicks
     ++rejected;
   }
   EXPECT_EQ(rejected, Config().clock_step_states - 1);
-  EXPECT_TRUE(dut_.AddState(test_traffic::State(20, Utime(20) - back_us), Utime(20) - back_us + 300));
+  EXPECT_TRUE(
+      dut_.AddState(test_traffic::State(20, Utime(20) - back_us), Utime(20) - back_us + 300));
 }
 
 TEST_F(TickAssemblerTest, ConvertsBgrAndPaddedRowsToPackedRgbAndKeepsJpegBytes) {
@@ -272,8 +275,8 @@ TEST_F(TickAssemblerTest, FramesOfAnotherSizeAreRejectedWhicheverArrivesFirst) {
       << error;
   EXPECT_EQ(dut_.last_rejection(0), error);
 
-  image_t huge = test_traffic::Frame(&codec_, 0, 0, "top", kWidth * 50, kHeight * 50, true,
-                                     Utime(0));
+  image_t huge =
+      test_traffic::Frame(&codec_, 0, 0, "top", kWidth * 50, kHeight * 50, true, Utime(0));
   huge.width = kWidth;  // the message lies about the JPEG inside it
   huge.height = kHeight;
   EXPECT_FALSE(dut_.AddFrame(0, huge, 0, &error));

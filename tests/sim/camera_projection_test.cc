@@ -32,8 +32,8 @@ TEST(CameraProjectionTest, TheBoxAppearsWhereItsCentreProjects) {
         }
       }
       ASSERT_GT(count, 3);
-      const auto px = ProjectToImage(sim.model(), sim.data(), id, 320, 240,
-                                     sim.ObjectPoses()[0].data());
+      const auto px =
+          ProjectToImage(sim.model(), sim.data(), id, 320, 240, sim.ObjectPoses()[0].data());
       ASSERT_TRUE(px.has_value());
       EXPECT_NEAR((*px)[0], sum_x / count, 2.0);
       EXPECT_NEAR((*px)[1], sum_y / count, 2.0);

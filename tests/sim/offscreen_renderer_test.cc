@@ -24,7 +24,8 @@ int DifferingPixels(const Image& a, const Image& b) {
   int count = 0;
   for (size_t i = 0; i < a.data.size(); i += 3) {
     if (std::abs(a.data[i] - b.data[i]) + std::abs(a.data[i + 1] - b.data[i + 1]) +
-            std::abs(a.data[i + 2] - b.data[i + 2]) > 30) {
+            std::abs(a.data[i + 2] - b.data[i + 2]) >
+        30) {
       ++count;
     }
   }

@@ -23,7 +23,9 @@ int Successes(TaskId task, int seeds) {
 }
 
 // The benchmark's figures on a small fixed set of seeds: transfer >= 95%, insertion >= 85%.
-TEST(ScriptedDemoTest, TransferCubeSucceeds) { EXPECT_GE(Successes(TaskId::kTransferCube, 10), 10); }
+TEST(ScriptedDemoTest, TransferCubeSucceeds) {
+  EXPECT_GE(Successes(TaskId::kTransferCube, 10), 10);
+}
 TEST(ScriptedDemoTest, InsertionSucceeds) { EXPECT_GE(Successes(TaskId::kInsertion, 10), 9); }
 
 TEST(ScriptedDemoTest, SameSeedGivesTheSameTrajectory) {
@@ -36,12 +38,10 @@ TEST(ScriptedDemoTest, SameSeedGivesTheSameTrajectory) {
   // And the replay is bit-identical too.
   AlohaSim sim({}, TaskId::kTransferCube, robot);
   std::vector<ArmState> first, second;
-  ReplayJointTrajectory(&sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) {
-    first.push_back(s);
-  });
-  ReplayJointTrajectory(&sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) {
-    second.push_back(s);
-  });
+  ReplayJointTrajectory(
+      &sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) { first.push_back(s); });
+  ReplayJointTrajectory(
+      &sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) { second.push_back(s); });
   ASSERT_EQ(first.size(), second.size());
   for (size_t t = 0; t < first.size(); ++t) EXPECT_EQ(first[t].position, second[t].position);
 }

@@ -37,24 +37,27 @@ TEST(ScriptedTeleopRecordTest, RecorderRecordsTheSimLikeTheRealRig) {
   // Everything the sim publishes on CAMERA_TOP, by capture time.
   LcmNode node(url, "sim-record-test");
   std::map<int64_t, uint64_t> published_frames;
-  node.Subscribe<image_t>("CAMERA_TOP", [&](const image_t& m, const ReceiveInfo&) {
-    published_frames[m.utime] = Checksum(m.data.data(), m.data.size());
-  }, 1000);
+  node.Subscribe<image_t>(
+      "CAMERA_TOP",
+      [&](const image_t& m, const ReceiveInfo&) {
+        published_frames[m.utime] = Checksum(m.data.data(), m.data.size());
+      },
+      1000);
 
   const pid_t sim = SpawnProcess({MSACT_SIM_BINARY, "run", "--lcm-url", url, "--mode", "lockstep",
-                           "--cameras", "top", "--image", "48x64", "--log-level", "warn"});
-  const pid_t recorder = SpawnProcess({MSACT_RECORDER_BINARY, "--lcm-url", url, "--log-level", "warn",
-                                "run", "--out", out.string(), "--cameras", "top", "--image", "48x64", "--sim",
-                                "--task", "transfer_cube"});
+                                  "--cameras", "top", "--image", "48x64", "--log-level", "warn"});
+  const pid_t recorder = SpawnProcess({MSACT_RECORDER_BINARY, "--lcm-url", url, "--log-level",
+                                       "warn", "run", "--out", out.string(), "--cameras", "top",
+                                       "--image", "48x64", "--sim", "--task", "transfer_cube"});
   ASSERT_GT(sim, 0);
   ASSERT_GT(recorder, 0);
   // Give the recorder a moment to subscribe before the operator starts the first episode.
   const int64_t settle = node.clock().MonotonicNs() + 1'000'000'000;
   while (node.clock().MonotonicNs() < settle) node.HandleFor(20);
-  const pid_t teleop = SpawnProcess({MSACT_SIM_BINARY, "scripted-teleop", "--lcm-url", url, "--task",
-                              "transfer_cube", "--episodes", std::to_string(kEpisodes),
-                              "--episode-ticks", std::to_string(kTicks), "--seed", "10",
-                              "--control-recorder", "--log-level", "warn"});
+  const pid_t teleop = SpawnProcess(
+      {MSACT_SIM_BINARY, "scripted-teleop", "--lcm-url", url, "--task", "transfer_cube",
+       "--episodes", std::to_string(kEpisodes), "--episode-ticks", std::to_string(kTicks), "--seed",
+       "10", "--control-recorder", "--log-level", "warn"});
   ASSERT_GT(teleop, 0);
   // Keep receiving frames while the operator works.
   int teleop_status = -1;

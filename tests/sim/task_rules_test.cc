@@ -30,13 +30,13 @@ TEST(TaskRulesTest, InsertionStages) {
   const TaskId t = TaskId::kInsertion;
   const ContactSet on_table = Contacts({{"red_peg", "table"}, {"socket-1", "table"}});
   EXPECT_EQ(RewardStage(t, on_table), 0);
-  EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", kRight}, {"socket-3", kLeft},
-                                     {"red_peg", "table"}})),
-            1);
+  EXPECT_EQ(
+      RewardStage(t, Contacts({{"red_peg", kRight}, {"socket-3", kLeft}, {"red_peg", "table"}})),
+      1);
   EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", kRight}, {"socket-3", kLeft}})), 2);
-  EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", kRight}, {"socket-2", kLeft},
-                                     {"socket-4", "table"}})),
-            1);
+  EXPECT_EQ(
+      RewardStage(t, Contacts({{"red_peg", kRight}, {"socket-2", kLeft}, {"socket-4", "table"}})),
+      1);
   EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", "socket-2"}})), 3);
   EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", "socket-2"}, {"red_peg", "table"}})), 0);
   EXPECT_EQ(RewardStage(t, Contacts({{"red_peg", "pin"}, {"red_peg", "table"}})), 4);
@@ -52,8 +52,10 @@ TEST(TaskRulesTest, PaperColumnsMapToStages) {
 }
 
 TEST(TaskRulesTest, SamplingIsSeededAndWithinActRanges) {
-  EXPECT_EQ(SampleObjectPoses(TaskId::kTransferCube, 7), SampleObjectPoses(TaskId::kTransferCube, 7));
-  EXPECT_NE(SampleObjectPoses(TaskId::kTransferCube, 7), SampleObjectPoses(TaskId::kTransferCube, 8));
+  EXPECT_EQ(SampleObjectPoses(TaskId::kTransferCube, 7),
+            SampleObjectPoses(TaskId::kTransferCube, 7));
+  EXPECT_NE(SampleObjectPoses(TaskId::kTransferCube, 7),
+            SampleObjectPoses(TaskId::kTransferCube, 8));
   for (uint64_t seed = 0; seed < 200; ++seed) {
     const ObjectPose box = SampleObjectPoses(TaskId::kTransferCube, seed)[0];
     EXPECT_GE(box[0], 0.0);

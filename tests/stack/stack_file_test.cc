@@ -181,9 +181,10 @@ TEST_F(StackFileTest, ErrorsNameTheLineAndTheField) {
             "test.toml:4: service 'sim': stop_timeout_s: must be > 0");
   // "Never kill" values overflowed the supervisor's deadlines (it then SIGKILLed at once).
   for (const char* huge : {"1e10", "1e300", "604801"}) {
-    EXPECT_EQ(ErrorOf(std::string("[[service]]\nname = \"sim\"\ncommand = \"x\"\nstop_timeout_s = ") +
-                      huge + "\n"),
-              "test.toml:4: service 'sim': stop_timeout_s: must be at most 604800 s (a week)")
+    EXPECT_EQ(
+        ErrorOf(std::string("[[service]]\nname = \"sim\"\ncommand = \"x\"\nstop_timeout_s = ") +
+                huge + "\n"),
+        "test.toml:4: service 'sim': stop_timeout_s: must be at most 604800 s (a week)")
         << huge;
   }
   EXPECT_EQ(ErrorOf("[[service]]\nname = \"sim\"\ncommand = \"x\"\nstop_timeout_s = \"5\"\n"),

@@ -13,10 +13,10 @@
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
+#include "services/common/percentile.h"
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/model/synthetic_scene.h"
-#include "services/common/percentile.h"
 
 namespace msact::policy {
 namespace {
@@ -284,7 +284,8 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     for (int i = 0; i < options.train_iterations; ++i) {
       for (Subject& s : subjects) {
         s.train_step_ms.push_back(TimeTrainStep(s, watch, precision));
-        if (s.variant != Variant::kAct) s.attention_ms.push_back(TimeAttention(s, watch, precision));
+        if (s.variant != Variant::kAct)
+          s.attention_ms.push_back(TimeAttention(s, watch, precision));
       }
       if (options.time_batch_ms) batch_ms.push_back(options.time_batch_ms());
     }

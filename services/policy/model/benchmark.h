@@ -22,7 +22,7 @@ struct BenchOptions {
   int warmup_iterations = 3;
   int iterations = 20;  ///< timed inference forward passes
   int train_batch_size = 8;
-  int train_iterations = 2;  ///< timed training steps (after one warm-up step)
+  int train_iterations = 2;                   ///< timed training steps (after one warm-up step)
   Precision precision = Precision::kFloat32;  ///< autocast of forward passes and training steps
   /// A ModelConfig JSON (e.g. a checkpoint's or a protocol's model) whose sizes replace the
   /// paper's defaults; variant, cameras and image size still come from the fields above.
@@ -30,7 +30,7 @@ struct BenchOptions {
   /// Times one training batch's assembly from a real dataset [ms] when set (the dataset
   /// pipeline lives in the training library; `msact-policy bench --episodes DIR` passes it).
   std::function<double()> time_batch_ms;
-  bool tracking = false;     ///< instead: tracking figure with L_att, detached targets, no L_att
+  bool tracking = false;  ///< instead: tracking figure with L_att, detached targets, no L_att
   int tracking_steps = 600;
 };
 

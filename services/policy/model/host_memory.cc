@@ -1,8 +1,8 @@
 #include "services/policy/model/host_memory.h"
 
-#include <cstdlib>  // defines __GLIBC__ on glibc
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>  // defines __GLIBC__ on glibc
 #include <fstream>
 #include <mutex>
 #include <string>
@@ -20,9 +20,9 @@ namespace msact::policy {
 
 void KeepLargeHostBuffersForReuse() {
 #if defined(__GLIBC__)
-  mallopt(M_MMAP_MAX, 0);              // large blocks from the heap, not fresh mappings
-  mallopt(M_TRIM_THRESHOLD, -1);       // never give the heap's free top back to the kernel
-  mallopt(M_ARENA_MAX, 1);             // every thread allocates from that one heap
+  mallopt(M_MMAP_MAX, 0);         // large blocks from the heap, not fresh mappings
+  mallopt(M_TRIM_THRESHOLD, -1);  // never give the heap's free top back to the kernel
+  mallopt(M_ARENA_MAX, 1);        // every thread allocates from that one heap
 #endif
 }
 

@@ -71,7 +71,7 @@ struct ModelConfig {
   QueryResize query_resize = QueryResize::kBilinear;
   double softmax_temperature = 0.001;  ///< T of the spatial softmax
 
-  double kl_weight = 10.0;             ///< beta
+  double kl_weight = 10.0;  ///< beta
   /// Weight of L_att. 0 trains "without L_att": the future frames' points are then not
   /// computed (and L_att is reported as 0).
   double attention_loss_weight = 1.0;

@@ -117,8 +117,9 @@ class EncoderLayerImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& src, const torch::Tensor& pos,
                         const torch::Tensor& key_padding_mask) {
     const torch::Tensor q = src + pos;
-    torch::Tensor x = Norm(norm1_, src + dropout_(std::get<0>(self_attn_->forward(
-                                               q, q, src, key_padding_mask, false))));
+    torch::Tensor x =
+        Norm(norm1_,
+             src + dropout_(std::get<0>(self_attn_->forward(q, q, src, key_padding_mask, false))));
     return Norm(norm2_, x + dropout_(linear2_(dropout_(torch::relu(linear1_(x))))));
   }
 
@@ -149,8 +150,9 @@ class DecoderLayerImpl : public torch::nn::Module {
                         const torch::Tensor& pos, const torch::Tensor& query_pos,
                         torch::Tensor* cross_weights = nullptr) {
     const torch::Tensor q = tgt + query_pos;
-    torch::Tensor x = Norm(
-        norm1_, tgt + dropout_(std::get<0>(self_attn_->forward(q, q, tgt, torch::Tensor(), false))));
+    torch::Tensor x =
+        Norm(norm1_,
+             tgt + dropout_(std::get<0>(self_attn_->forward(q, q, tgt, torch::Tensor(), false))));
     auto [attended, weights] = cross_attn_->forward(x + query_pos, memory + pos, memory,
                                                     torch::Tensor(), cross_weights != nullptr);
     if (cross_weights != nullptr) *cross_weights = weights;
@@ -598,8 +600,8 @@ torch::Tensor MsactModelImpl::ExtractPoints(int attention_index, const torch::Te
         "no attention camera " + std::to_string(attention_index));
   const bool at_attention_size = frames.size(-2) == config_.attention_image_height_px &&
                                  frames.size(-1) == config_.attention_image_width_px;
-  return attention_[attention_index]->as<SpatialAttentionImpl>()->forward(Normalise(
-      at_attention_size ? frames : ResizeForAttention(ToUnitFloat(frames), config_)));
+  return attention_[attention_index]->as<SpatialAttentionImpl>()->forward(
+      Normalise(at_attention_size ? frames : ResizeForAttention(ToUnitFloat(frames), config_)));
 }
 
 LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingTargets& targets) {

@@ -14,10 +14,12 @@ target_link_libraries(msact_policy_runtime
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs msact_project_options)
 target_include_directories(msact_policy_runtime SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
-add_library(msact_policy_engine
-  policy_engine.cc
-  serve_command.cc)
-target_link_libraries(msact_policy_engine
-  PUBLIC msact_policy_runtime
-  PRIVATE msact_policy_model opencv_core opencv_imgproc msact_project_options)
-target_include_directories(msact_policy_engine SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+if(MSACT_BUILD_POLICY)
+  add_library(msact_policy_engine
+    policy_engine.cc
+    serve_command.cc)
+  target_link_libraries(msact_policy_engine
+    PUBLIC msact_policy_runtime
+    PRIVATE msact_policy_model opencv_core opencv_imgproc msact_project_options)
+  target_include_directories(msact_policy_engine SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()

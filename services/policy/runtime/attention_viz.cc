@@ -35,11 +35,11 @@ AttentionViewer::AttentionViewer(const std::string& camera, const std::string& o
                                  int max_frames, LcmNode* node)
     : camera_(camera), out_dir_(out_dir), max_frames_(max_frames) {
   std::filesystem::create_directories(out_dir);
-  node->Subscribe<image_t>(CameraChannel(camera),
-                           [this](const image_t& m, const ReceiveInfo&) { OnFrame(m); }, 5);
+  node->Subscribe<image_t>(
+      CameraChannel(camera), [this](const image_t& m, const ReceiveInfo&) { OnFrame(m); }, 5);
   node->Subscribe<attention_points_t>(
-      kAttentionChannel, [this](const attention_points_t& m, const ReceiveInfo&) { OnAttention(m); },
-      5);
+      kAttentionChannel,
+      [this](const attention_points_t& m, const ReceiveInfo&) { OnAttention(m); }, 5);
 }
 
 void AttentionViewer::OnFrame(const image_t& msg) {

@@ -18,9 +18,9 @@ struct CompletedInference {
   int64_t arrival_ns = 0;  ///< [ns, monotonic] arrival of the observation's last input
   /// [us since epoch] capture time of the frame used per camera, in the checkpoint's order
   std::vector<int64_t> frame_utime;
-  int64_t start_ns = 0;    ///< [ns, monotonic] when inference started on it
+  int64_t start_ns = 0;  ///< [ns, monotonic] when inference started on it
   bool ok = false;
-  std::string error;       ///< when !ok
+  std::string error;  ///< when !ok
   InferenceResult result;
 };
 

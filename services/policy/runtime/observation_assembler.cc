@@ -15,7 +15,8 @@ void ObservationAssembler::OnFrame(const image_t& frame) {
   const bool wrong_size =
       (limits_.expected_width_px > 0 && frame.width != limits_.expected_width_px) ||
       (limits_.expected_height_px > 0 && frame.height != limits_.expected_height_px);
-  if (it == camera_index_.end() || wrong_size || frame.pixel_format == image_t::PIXEL_FORMAT_GRAY8) {
+  if (it == camera_index_.end() || wrong_size ||
+      frame.pixel_format == image_t::PIXEL_FORMAT_GRAY8) {
     ++invalid_inputs_;
     return;
   }

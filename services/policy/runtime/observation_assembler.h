@@ -13,10 +13,10 @@ namespace msact::policy {
 /// One observation handed to inference: the newest state and, per camera the checkpoint needs,
 /// the newest frame as it arrived (raw or JPEG; decoded by the inference thread).
 struct Observation {
-  int64_t state_utime = 0;  ///< [us since epoch] the state's capture time
-  int64_t state_seq = 0;    ///< the arm side's tick counter
-  int64_t arrival_ns = 0;   ///< [ns, monotonic] when the last input needed for it arrived
-  std::vector<double> qpos; ///< 14 joints, LCM units
+  int64_t state_utime = 0;      ///< [us since epoch] the state's capture time
+  int64_t state_seq = 0;        ///< the arm side's tick counter
+  int64_t arrival_ns = 0;       ///< [ns, monotonic] when the last input needed for it arrived
+  std::vector<double> qpos;     ///< 14 joints, LCM units
   std::vector<image_t> frames;  ///< in the checkpoint's camera order
 };
 
@@ -28,7 +28,7 @@ struct AssemblyLimits {
   /// A frame belongs to the state only if its capture time is within this of the state's.
   int64_t max_frame_age_us = 100'000;
   int num_joints = 14;
-  int expected_width_px = 0;   ///< 0: any size; otherwise frames of another size are invalid
+  int expected_width_px = 0;  ///< 0: any size; otherwise frames of another size are invalid
   int expected_height_px = 0;
 };
 

@@ -7,8 +7,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "services/common/image_codec.h"
-#include "services/policy/model/precision.h"
 #include "services/policy/model/checkpoint.h"
+#include "services/policy/model/precision.h"
 
 namespace msact::policy {
 namespace {
@@ -134,11 +134,11 @@ InferenceResult PolicyEngine::Infer(const Observation& observation) {
   result.model_ms = MsSince(start);
 
   start = std::chrono::steady_clock::now();
-  const torch::Tensor actions = DenormaliseActions(impl.checkpoint.stats,
-                                                   output.actions.to(torch::kFloat32))
-                                    .to(torch::kCPU)
-                                    .to(torch::kDouble)
-                                    .contiguous();
+  const torch::Tensor actions =
+      DenormaliseActions(impl.checkpoint.stats, output.actions.to(torch::kFloat32))
+          .to(torch::kCPU)
+          .to(torch::kDouble)
+          .contiguous();
   result.num_steps = static_cast<int>(actions.size(1));
   result.num_joints = static_cast<int>(actions.size(2));
   result.actions.assign(actions.data_ptr<double>(), actions.data_ptr<double>() + actions.numel());

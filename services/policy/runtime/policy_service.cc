@@ -251,9 +251,12 @@ void PolicyService::OnInference(CompletedInference done) {
   PublishChunkAndAttention(done);
   const InferenceResult& r = done.result;
   const float stages[kNumStages] = {
-      static_cast<float>((done.start_ns - done.arrival_ns) / 1e6), static_cast<float>(r.decode_ms),
-      static_cast<float>(r.preprocess_ms), static_cast<float>(r.model_ms),
-      static_cast<float>(r.post_ms), static_cast<float>((clock_->MonotonicNs() - publish_start) / 1e6)};
+      static_cast<float>((done.start_ns - done.arrival_ns) / 1e6),
+      static_cast<float>(r.decode_ms),
+      static_cast<float>(r.preprocess_ms),
+      static_cast<float>(r.model_ms),
+      static_cast<float>(r.post_ms),
+      static_cast<float>((clock_->MonotonicNs() - publish_start) / 1e6)};
   for (int s = 0; s < kNumStages; ++s) stage_samples_[s].push_back(stages[s]);
 }
 

@@ -31,8 +31,8 @@ struct PolicyServiceConfig {
   AnswerMode answer = AnswerMode::kAuto;
   /// A frame is used with a state only if captured within this of it [us].
   int64_t max_frame_age_us = 100'000;
-  double ensemble_k = 0.01;           ///< ACT's temporal-ensembling weight rate
-  int64_t status_period_us = 500'000; ///< POLICY_STATUS rate (2 Hz)
+  double ensemble_k = 0.01;            ///< ACT's temporal-ensembling weight rate
+  int64_t status_period_us = 500'000;  ///< POLICY_STATUS rate (2 Hz)
 };
 
 /// The policy as an LCM service (msact-policy serve). Subscribes ALOHA_STATE (the tick source:

@@ -122,8 +122,8 @@ class EndToEndSubject {
               ("msact_bench_e2e_" + ToString(variant) + std::to_string(getpid())))
                  .string()),
         config_(MakeConfig(flags, variant, height, width)),
-        engine_({SaveRandomCheckpoint(dir_, config_), flags.device, flags.threads,
-                 flags.precision}),
+        engine_(
+            {SaveRandomCheckpoint(dir_, config_), flags.device, flags.threads, flags.precision}),
         node_("memq://", "msact-policy-bench"),
         service_(MakeServiceConfig(), &engine_, &node_, &DefaultClock()) {
     node_.Subscribe<arm_command_t>(

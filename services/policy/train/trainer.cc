@@ -12,12 +12,12 @@
 
 #include "services/common/checkpoint_dir.h"
 #include "services/common/episode_io.h"
+#include "services/common/line_plot.h"
 #include "services/common/progress.h"
 #include "services/policy/model/checkpoint.h"
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/train/episode_dataset.h"
-#include "services/common/line_plot.h"
 
 namespace msact::policy {
 namespace {
@@ -249,8 +249,7 @@ TrainSummary Train(const TrainConfig& config) {
       std::snprintf(suffix, sizeof(suffix),
                     "loss %.4f (rec %.4f kl %.4f att %.4f) data wait %.1f%% peak %.1f GiB",
                     mean.total, mean.reconstruction, mean.kl, mean.attention,
-                    100.0 * wait_s / std::max(elapsed_s(), 1e-9),
-                    PeakResidentMemoryMb() / 1024.0);
+                    100.0 * wait_s / std::max(elapsed_s(), 1e-9), PeakResidentMemoryMb() / 1024.0);
       window = LossValues();
       window_count = 0;
     }
@@ -270,7 +269,8 @@ TrainSummary Train(const TrainConfig& config) {
   }
   progress.Finish(suffix);
   summary.steps_done = state.step;
-  summary.steps_per_s = static_cast<double>(config.steps - start_step) / std::max(elapsed_s(), 1e-9);
+  summary.steps_per_s =
+      static_cast<double>(config.steps - start_step) / std::max(elapsed_s(), 1e-9);
   summary.data_wait_fraction = wait_s / std::max(elapsed_s(), 1e-9);
   summary.peak_resident_mb = PeakResidentMemoryMb();
   summary.final_checkpoint = (out_dir / "final").string();
@@ -278,10 +278,11 @@ TrainSummary Train(const TrainConfig& config) {
   PlotMetrics(csv_path, png_path);
   spdlog::info("done: {} steps, checkpoint {}, metrics {}, curve {}", summary.steps_done,
                summary.final_checkpoint, csv_path.string(), png_path.string());
-  spdlog::info("{:.3f} steps/s ({}), {:.1f}% of the time waiting for batches, peak resident "
-               "memory {:.0f} MiB",
-               summary.steps_per_s, ToString(config.precision),
-               100.0 * summary.data_wait_fraction, summary.peak_resident_mb);
+  spdlog::info(
+      "{:.3f} steps/s ({}), {:.1f}% of the time waiting for batches, peak resident "
+      "memory {:.0f} MiB",
+      summary.steps_per_s, ToString(config.precision), 100.0 * summary.data_wait_fraction,
+      summary.peak_resident_mb);
   return summary;
 }
 

@@ -1,5 +1,6 @@
 msact_add_test(NAME policy_runtime_test
   SOURCES
+    inference_worker_test.cc
     observation_assembler_test.cc
     policy_service_test.cc
     temporal_ensembler_test.cc

@@ -64,8 +64,8 @@ TEST(ObservationAssemblerTest, MissingAndStaleCamerasAreNamedNeverUsed) {
 
 TEST(ObservationAssemblerTest, UnusableInputsAreCountedInvalid) {
   ObservationAssembler dut({"top"}, {100'000, 14, 8, 6});
-  dut.OnFrame(Frame("top", 1, 16, 12));     // wrong size
-  dut.OnFrame(Frame("left_wrist", 1));      // not a camera of the checkpoint
+  dut.OnFrame(Frame("top", 1, 16, 12));          // wrong size
+  dut.OnFrame(Frame("left_wrist", 1));           // not a camera of the checkpoint
   EXPECT_FALSE(dut.OnState(State(1, 1, 7), 0));  // wrong joint count
   EXPECT_EQ(dut.invalid_inputs(), 3);
   EXPECT_FALSE(dut.has_state());

@@ -53,15 +53,15 @@ class PolicyServiceTest : public ::testing::Test {
     PolicyServiceConfig config;
     config.answer = mode;
     dut_ = std::make_unique<PolicyService>(config, &backend_, &node_, &DefaultClock());
-    node_.Subscribe<arm_command_t>("ALOHA_COMMAND", [this](const arm_command_t& m, const ReceiveInfo&) {
-      commands_.push_back(m);
-    });
+    node_.Subscribe<arm_command_t>(
+        "ALOHA_COMMAND",
+        [this](const arm_command_t& m, const ReceiveInfo&) { commands_.push_back(m); });
     node_.Subscribe<attention_points_t>(
         "POLICY_ATTENTION",
         [this](const attention_points_t& m, const ReceiveInfo&) { attention_.push_back(m); });
-    node_.Subscribe<action_chunk_t>("POLICY_CHUNK", [this](const action_chunk_t& m, const ReceiveInfo&) {
-      chunks_.push_back(m);
-    });
+    node_.Subscribe<action_chunk_t>(
+        "POLICY_CHUNK",
+        [this](const action_chunk_t& m, const ReceiveInfo&) { chunks_.push_back(m); });
   }
 
   // `utime` -1: 20 ms per seq.
@@ -161,7 +161,7 @@ TEST_F(PolicyServiceTest, StaleCameraStopsCommandsUntilItReturns) {
   };
   run_ticks(0, 10, true);
   EXPECT_EQ(commands_.size(), 9u);  // every tick after the first chunk
-  run_ticks(10, 15, false);  // the camera goes silent for 300 ms
+  run_ticks(10, 15, false);         // the camera goes silent for 300 ms
   // Frames up to 100 ms old are still used (ticks 10..14); none after that.
   for (const auto& c : commands_) EXPECT_LT(c.observation_seq, 15);
   const int64_t without = dut_->ticks_without_command();
