@@ -24,7 +24,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 if(MSACT_SANITIZE)
-  add_compile_options(-fsanitize=${MSACT_SANITIZE} -fno-omit-frame-pointer)
+  # GCC 12's -Wmaybe-uninitialized misfires on sanitized libstdc++ code (std::function inside
+  # std::regex): a known false positive, not a finding.
+  add_compile_options(-fsanitize=${MSACT_SANITIZE} -fno-omit-frame-pointer -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=${MSACT_SANITIZE})
   if(MSACT_SANITIZE MATCHES "undefined")
     # Undefined behaviour fails the test that shows it, instead of a line in its log.

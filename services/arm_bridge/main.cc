@@ -5,6 +5,7 @@
 #include "services/arm_bridge/app.h"
 #include "services/arm_bridge/benchmark.h"
 #include "services/arm_control/gate_flags.h"
+#include "services/common/exit_codes.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 
@@ -109,7 +110,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_flag("!--no-wire-timing", bench_config.wire_timing, "emulator answers at once");
 
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
   return RunMain("msact-arm-bridge", [&] {
     SetupLogging("msact-arm-bridge", common.log_level);
     if (*run) {

@@ -18,6 +18,7 @@
 #include "services/camera/camera_config.h"
 #include "services/camera/camera_service.h"
 #include "services/camera/camera_source.h"
+#include "services/common/exit_codes.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
@@ -161,11 +162,7 @@ int DoMain(int argc, char** argv) {
   CLI::App* run_cmd = AddRunCommand(app, &run);
   BenchFlags bench;
   AddBenchCommand(app, &bench);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  if (const auto status = ParseFlags(&app, argc, argv)) return *status;
   return RunMain(kServiceName, [&] {
     SetupLogging(kServiceName, common.log_level);
     if (run_cmd->parsed()) return RunService(common, run, BuildConfig(run, *run_cmd));

@@ -4,6 +4,8 @@
 
 #include <charconv>
 
+#include "services/common/exit_codes.h"
+
 namespace msact {
 
 void AddCommonOptions(CLI::App* app, CommonOptions* options) {
@@ -44,9 +46,12 @@ CLI::Validator MillisecondsToMicroseconds() {
 int RunMain(const std::string& service_name, const std::function<int()>& body) {
   try {
     return body();
+  } catch (const ConfigError& error) {
+    spdlog::critical("{} cannot start: {}", service_name, error.what());
+    return kExitConfigError;
   } catch (const std::exception& error) {
     spdlog::critical("{} failed: {}", service_name, error.what());
-    return 1;
+    return kExitFailure;
   }
 }
 

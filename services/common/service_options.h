@@ -28,8 +28,9 @@ CLI::Validator MillisecondsToMicroseconds();
 /// The robot configuration the options name. @throws ConfigError.
 RobotConfig LoadRobotConfig(const CommonOptions& options);
 
-/// Runs a service's main body and turns exceptions into a logged message and exit code 1, so
-/// every msact-* executable fails the same way: one clear line, no stack of C++ noise.
+/// Runs a service's main body and turns exceptions into one logged line and the exit status of
+/// exit_codes.h, so every msact-* executable fails the same way: ConfigError (a flag or file
+/// that cannot be used) exits kExitConfigError, anything else kExitFailure.
 int RunMain(const std::string& service_name, const std::function<int()>& body);
 
 }  // namespace msact

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "services/common/exit_codes.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 #include "services/common/shutdown.h"
@@ -94,7 +95,7 @@ int main(int argc, char** argv) {
   adopt->add_option("stage", adopt_id, "stage id as `status` prints it, e.g. 'demos insertion'")
       ->required();
   adopt->add_flag("--complete", adopt_complete, "its outputs are complete: never run it again");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
 
   return msact::RunMain("msact-experiment", [&] {
     msact::SetupLogging("msact-experiment", log_level);

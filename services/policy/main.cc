@@ -13,6 +13,7 @@
 
 #ifdef MSACT_POLICY_HAS_BUILD_INFO
 #include "services/common/build_info.h"
+#include "services/common/exit_codes.h"
 #endif
 #include "services/common/image_size.h"
 #include "services/policy/model/benchmark.h"
@@ -98,11 +99,7 @@ int DoMain(int argc, char** argv) {
   EndToEndBenchFlags bench_e2e;
   CLI::App* bench_e2e_cmd = AddEndToEndBenchCommand(app, &bench_e2e);
 #endif
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  if (const auto status = ParseFlags(&app, argc, argv)) return *status;
   try {
     if (bench_cmd->parsed()) {
       bench.options.variant = ParseVariant(bench.variant);
@@ -133,12 +130,12 @@ int DoMain(int argc, char** argv) {
 #endif
   } catch (const PolicyConfigError& e) {
     std::cerr << "msact-policy: " << e.what() << "\n";
-    return 2;
+    return kExitConfigError;
   } catch (const std::exception& e) {
     std::cerr << "msact-policy: " << e.what() << "\n";
-    return 1;
+    return kExitFailure;
   }
-  return 1;
+  return kExitFailure;
 }
 
 }  // namespace

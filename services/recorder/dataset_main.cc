@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "services/common/exit_codes.h"
 #include "services/common/service_options.h"
 #include "services/recorder/dataset_tools.h"
 
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
   stats->add_option("dir", dir)->required()->check(CLI::ExistingDirectory);
   std::string json_path;
   stats->add_option("--json", json_path, "also write the statistics as JSON to this file");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
 
   return RunMain("msact-dataset", [&]() -> int {
     if (*info) {

@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "services/common/episode_files.h"
+#include "services/common/exit_codes.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
@@ -201,7 +202,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_flag("--keep", bench_config.keep_file, "keep the episode files");
 
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
   return RunMain(kServiceName, [&]() -> int {
     SetupLogging(kServiceName, common.log_level);
     InstallShutdownHandlers();

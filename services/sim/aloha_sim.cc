@@ -213,8 +213,8 @@ ContactSet AlohaSim::Contacts() const {
   return contacts;
 }
 
-ArmState AlohaSim::State() const {
-  ArmState state;
+RigState AlohaSim::State() const {
+  RigState state;
   const mjData* d = data_.get();
   const GripperCalibration& g = robot_.gripper;
   const double gripper_range_m = g.follower_position_open_m - g.follower_position_close_m;

@@ -45,11 +45,12 @@ using MjDataPtr = std::unique_ptr<mjData, MjDataDeleter>;
 MjModelPtr LoadModelFile(const std::string& path);
 MjModelPtr LoadModelXml(const std::string& xml);
 
-/// The 14-joint state in ACT's layout: arm joints [rad], [rad/s], actuator force [N m];
+/// The state of the whole simulated rig, both arms, in ACT's 14-joint layout (one arm of the real
+/// rig is arm_bridge::ArmState): arm joints [rad], [rad/s], actuator force [N m];
 /// grippers normalised finger position 0 (closed) .. 1 (open), its rate [1/s], and the current
 /// [mA] the real gripper servo would draw for the finger actuator's force, as arm_state_t says
 /// (RobotConfig::FollowerGripperCurrentMa).
-struct ArmState {
+struct RigState {
   std::array<double, aloha::kNumJoints> position{};
   std::array<double, aloha::kNumJoints> velocity{};
   std::array<double, aloha::kNumJoints> effort{};
@@ -85,7 +86,7 @@ class AlohaSim {
 
   Disturbance disturbance() const { return disturbance_.disturbance(); }
 
-  ArmState State() const;
+  RigState State() const;
   int reward_stage() const { return reward_stage_; }
   int max_reward_stage() const { return max_reward_stage_; }
   int64_t tick() const { return tick_; }

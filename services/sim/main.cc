@@ -11,6 +11,7 @@
 
 #include "services/arm_control/gate_flags.h"
 #include "services/common/build_info.h"
+#include "services/common/exit_codes.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -267,7 +268,7 @@ int main(int argc, char** argv) {
   bench->add_option("--image", f.image, "image size HEIGHTxWIDTH")->capture_default_str();
   bench->add_option("--msaa", f.msaa_samples, "anti-aliasing samples (default: each scene's)")
       ->check(CLI::Range(0, 16));
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
 
   return msact::RunMain("msact-sim", [&] {
     msact::SetupLogging("msact-sim", f.common.log_level);

@@ -24,7 +24,7 @@ std::vector<JointCommand> ScriptedJointTrajectory(TaskId task, uint64_t seed,
 /// Called once per tick of a replay, before the command is applied: the observation of the tick
 /// and the command answering it.
 using ReplayObserver =
-    std::function<void(int64_t tick, const ArmState& observation, const JointCommand& command)>;
+    std::function<void(int64_t tick, const RigState& observation, const JointCommand& command)>;
 
 /// Pass 2: resets `sim` (joint-position scene) to `seed` and replays `commands`, one per tick.
 /// Returns the highest reward stage reached; success is kMaxRewardStage.

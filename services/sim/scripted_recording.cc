@@ -37,7 +37,7 @@ int ScriptedRecorder::Record(uint64_t seed, const std::string& path) {
   // Timestamps on the sim clock: 20 ms per tick from zero.
   const int max_stage = ReplayJointTrajectory(
       sim_.get(), seed, commands,
-      [&](int64_t tick, const ArmState& observation, const JointCommand& command) {
+      [&](int64_t tick, const RigState& observation, const JointCommand& command) {
         EpisodeTick row;
         row.utime = tick * aloha::kControlPeriodUs;
         for (int j = 0; j < aloha::kNumJoints; ++j) {

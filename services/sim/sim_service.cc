@@ -165,7 +165,7 @@ void SimService::PublishObservation() {
       tracer_->OnObservation(*sim_, camera_ids_[c], capture_utime, frame_);
     }
   }
-  const ArmState state = sim_->State();
+  const RigState state = sim_->State();
   // The watchdog before the state, so that the state published now already says HOLDING.
   gate_.UpdateHold(ControlUtime(), state.position);
   state_msg_.utime = capture_utime;

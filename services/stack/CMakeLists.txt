@@ -3,7 +3,14 @@
 find_package(tomlplusplus REQUIRED)
 
 add_library(msact_stack
-  app.cc
+  loaded_stack.cc
+  up_command.cc
+  down_command.cc
+  status_command.cc
+  logs_command.cc
+  systemd_command.cc
+  net_check_command.cc
+  list_command.cc
   backoff.cc
   command_line.cc
   log_tail.cc

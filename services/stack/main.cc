@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "services/common/exit_codes.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 #include "services/stack/app.h"
@@ -112,7 +113,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   net_cmd->add_option("--probes", net.probes, "probes per size")->capture_default_str();
   app.add_subcommand("list", "the stacks in the stacks directory");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
 
   return msact::RunMain("msact-stack", [&] {
     msact::SetupLogging("msact-stack", log_level);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "services/common/exit_codes.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
 #include "services/common/service_options.h"
@@ -41,7 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--http-threads", config.http_threads)
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;
   return RunMain(kServiceName, [&]() -> int {
     SetupLogging(kServiceName, common.log_level);
     InstallShutdownHandlers();

@@ -18,7 +18,7 @@ msact_add_test(NAME arm_bridge_emulated_test
     dynamixel_bus_test.cc
     dynamixel_arm_test.cc
   LIBS msact_arm_bridge
-  LABELS arm_bridge)
+  LABELS arm_bridge tsan)  # tsan: the emulated servo threads (deploy/check)
 
 # The bridge's loop with in-process LCM: every safety behaviour on mirror arms and a fake clock;
 # faults, torque, ceremonies and the modes on emulated Dynamixel chains in real time.

@@ -15,7 +15,7 @@ msact_add_test(NAME camera_unit_test
     v4l2_source_test.cc
     video_file_source_test.cc
   LIBS msact_camera
-  LABELS camera
+  LABELS camera tsan  # tsan: its capture workers run under ThreadSanitizer (deploy/check)
   TIMEOUT 120)
 target_compile_definitions(camera_unit_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -21,6 +21,7 @@
 
 #include "services/camera/test_pattern.h"
 #include "services/common/channels.h"
+#include "services/common/exit_codes.h"
 #include "services/common/image_codec.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
@@ -213,7 +214,9 @@ TEST_F(CameraProcessTest, BadConfigurationsExitWithAnErrorNamingTheCamera) {
   EXPECT_NE(output.find("front: device /dev/v4l/by-id/no-such-camera does not exist"),
             std::string::npos)
       << output;
-  EXPECT_EQ(RunToExit({"run", "--camera", "top=pattern", "--camera", "top=pattern"}, &output), 1);
+  // A configuration that cannot be used exits 2 (exit_codes.h), a device that fails exits 1.
+  EXPECT_EQ(RunToExit({"run", "--camera", "top=pattern", "--camera", "top=pattern"}, &output),
+            kExitConfigError);
   EXPECT_NE(output.find("camera 'top' is configured twice"), std::string::npos) << output;
   EXPECT_EQ(
       RunToExit({"run", "--camera", "left_wrist=/dev/null", "--lcm-url", UniqueUrl()}, &output), 1);
@@ -222,7 +225,7 @@ TEST_F(CameraProcessTest, BadConfigurationsExitWithAnErrorNamingTheCamera) {
       << output;
   const std::string config = (dir_ / "cameras.json").string();
   { std::ofstream(config) << R"({"cameras": [{"name": "top", "widht_px": 320}]})"; }
-  EXPECT_EQ(RunToExit({"run", "--cameras", config}, &output), 1);
+  EXPECT_EQ(RunToExit({"run", "--cameras", config}, &output), kExitConfigError);
   EXPECT_NE(output.find("camera top): unknown key 'widht_px'"), std::string::npos) << output;
 }
 

@@ -54,14 +54,14 @@ TEST(AlohaSimTest, GripperEffortIsTheServoCurrentOfTheFingerForce) {
   const RobotConfig robot = RobotConfig::OriginalAloha();
   AlohaSim sim({}, TaskId::kTransferCube, robot);
   std::array<double, aloha::kNumJoints> command{};
-  const ArmState start = sim.State();
+  const RigState start = sim.State();
   std::copy(start.position.begin(), start.position.end(), command.begin());
   command[static_cast<int>(aloha::ArmJoint::kGripper)] = 0.0;  // close the left gripper
   for (int tick = 0; tick < 5; ++tick) {
     sim.SetCommand(command.data());
     sim.Step();
   }
-  const ArmState state = sim.State();
+  const RigState state = sim.State();
   const mjModel* m = sim.model();
   const int finger_joint = mj_name2id(m, mjOBJ_JOINT, "vx300s_left/left_finger");
   ASSERT_GE(finger_joint, 0);
@@ -95,7 +95,7 @@ TEST(AlohaSimTest, OriginalActScenesLoadUnchanged) {
 TEST(AlohaSimTest, StartsInActStartPoseWithNormalisedGrippers) {
   AlohaSim dut({}, TaskId::kTransferCube, RobotConfig::OriginalAloha());
   dut.Reset(3);
-  const ArmState state = dut.State();
+  const RigState state = dut.State();
   EXPECT_DOUBLE_EQ(state.position[1], -0.96);  // left shoulder
   EXPECT_DOUBLE_EQ(state.position[9], 1.16);   // right elbow
   // ACT's start fingers (0.02239 m) normalised with the original calibration.
@@ -111,7 +111,7 @@ TEST(AlohaSimTest, CommandsMoveJointsAndGrippers) {
   command[13] = 1.0;  // right gripper fully open
   dut.SetCommand(command.data());
   for (int t = 0; t < 50; ++t) dut.Step();
-  const ArmState state = dut.State();
+  const RigState state = dut.State();
   EXPECT_NEAR(state.position[0], 0.3, 0.05);
   EXPECT_GT(state.position[13], 0.9);
   EXPECT_EQ(dut.tick(), 50);

@@ -37,11 +37,11 @@ TEST(ScriptedDemoTest, SameSeedGivesTheSameTrajectory) {
   EXPECT_NE(a, c);
   // And the replay is bit-identical too.
   AlohaSim sim({}, TaskId::kTransferCube, robot);
-  std::vector<ArmState> first, second;
+  std::vector<RigState> first, second;
   ReplayJointTrajectory(
-      &sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) { first.push_back(s); });
+      &sim, 5, a, [&](int64_t, const RigState& s, const JointCommand&) { first.push_back(s); });
   ReplayJointTrajectory(
-      &sim, 5, a, [&](int64_t, const ArmState& s, const JointCommand&) { second.push_back(s); });
+      &sim, 5, a, [&](int64_t, const RigState& s, const JointCommand&) { second.push_back(s); });
   ASSERT_EQ(first.size(), second.size());
   for (size_t t = 0; t < first.size(); ++t) EXPECT_EQ(first[t].position, second[t].position);
 }

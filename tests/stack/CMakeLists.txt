@@ -4,10 +4,12 @@ msact_add_test(NAME stack_unit_test
   SOURCES
     backoff_test.cc
     command_line_test.cc
+    loaded_stack_test.cc
     log_tail_test.cc
     net_check_test.cc
     process_control_test.cc
     run_dir_test.cc
+    stack_commands_test.cc
     stack_file_test.cc
     stack_status_test.cc
     supervisor_test.cc

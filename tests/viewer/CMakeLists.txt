@@ -15,7 +15,7 @@ target_link_libraries(msact_viewer_test_client PUBLIC "${CIVETWEB_LIBRARY}"
                       PRIVATE msact_common msact_project_options)
 
 msact_add_test(NAME viewer_service_test SOURCES viewer_service_test.cc
-  LIBS msact_viewer msact_viewer_test_client nlohmann_json::nlohmann_json LABELS viewer)
+  LIBS msact_viewer msact_viewer_test_client nlohmann_json::nlohmann_json LABELS viewer tsan)  # tsan: civetweb threads (deploy/check)
 
 if(TARGET msact-policy AND TARGET msact-sim)
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)

@@ -4,7 +4,7 @@ msact_add_test(NAME policy_runtime_test
     observation_assembler_test.cc
     policy_service_test.cc
     temporal_ensembler_test.cc
-  LIBS msact_policy_runtime LABELS policy)
+  LIBS msact_policy_runtime LABELS policy tsan)  # tsan: the inference worker (deploy/check)
 
 if(TARGET msact-policy AND TARGET msact-sim)
   find_package(nlohmann_json REQUIRED)
