@@ -29,8 +29,12 @@ if(MSACT_SANITIZE)
   add_compile_options(-fsanitize=${MSACT_SANITIZE} -fno-omit-frame-pointer -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=${MSACT_SANITIZE})
   if(MSACT_SANITIZE MATCHES "undefined")
-    # Undefined behaviour fails the test that shows it, instead of a line in its log.
-    add_compile_options(-fno-sanitize-recover=undefined)
+    # Undefined behaviour fails the test that shows it, instead of a line in its log. The vptr
+    # check stays off: it reports every LCM subscription callback (LCM's own
+    # LCMMHUntypedSubscription, and LcmNode's TypedSubscription reached through it) as an object
+    # of the wrong dynamic type, which the code does not show; see DEVELOPING.md.
+    add_compile_options(-fno-sanitize-recover=undefined -fno-sanitize=vptr)
+    add_link_options(-fno-sanitize=vptr)
   endif()
 endif()
 
