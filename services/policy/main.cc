@@ -13,8 +13,8 @@
 
 #ifdef MSACT_POLICY_HAS_BUILD_INFO
 #include "services/common/build_info.h"
-#include "services/common/exit_codes.h"
 #endif
+#include "services/common/exit_codes.h"
 #include "services/common/image_size.h"
 #include "services/policy/model/benchmark.h"
 #include "services/policy/model/host_memory.h"
