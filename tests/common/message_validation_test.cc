@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "tests/common/test_messages.h"
+
 namespace msact {
 namespace {
 
@@ -23,19 +25,7 @@ arm_state_t ValidState() {
   return m;
 }
 
-image_t ValidRgb() {
-  image_t m{};
-  m.utime = 1;
-  m.seq = 0;
-  m.camera_name = "top";
-  m.width = 2;
-  m.height = 2;
-  m.row_stride = 6;
-  m.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-  m.size = 12;
-  m.data.assign(12, 0);
-  return m;
-}
+image_t ValidRgb() { return testing::RgbFrame("top", 2, 2, /*utime=*/1); }
 
 TEST(MessageValidationTest, ValidMessagesPass) {
   EXPECT_EQ(Validate(ValidState()), "");
@@ -178,18 +168,8 @@ TEST(MessageValidationTest, SizesBeyondLimitsAreRejected) {
 }
 
 TEST(MessageValidationTest, AttentionPointShapesAreChecked) {
-  attention_points_t m{};
+  attention_points_t m = testing::AttentionPoints("top", 640, 480, 1, {{320.f, 240.f}}, 2);
   m.utime = 1;
-  m.num_cameras = 1;
-  m.num_points = 1;
-  m.num_future_steps = 2;
-  m.camera_names = {"top"};
-  m.image_width = {640};
-  m.image_height = {480};
-  m.frame_utime = {1};
-  m.points_xy = {{{0.5f, 0.5f}}};
-  m.points_px = {{{320.f, 240.f}}};
-  m.future_xy = {{{{0.5f, 0.5f}}, {{0.6f, 0.5f}}}};
   EXPECT_EQ(Validate(m), "");
   m.frame_utime.clear();
   EXPECT_NE(Validate(m), "");

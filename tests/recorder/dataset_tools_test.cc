@@ -9,9 +9,7 @@
 #include <functional>
 
 #include "services/common/episode_files.h"
-#include "services/recorder/recorder.h"
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -19,64 +17,43 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-constexpr int kWidth = 16;
-constexpr int kHeight = 12;
-
-class DatasetToolsTest : public ::testing::Test {
+class DatasetToolsTest : public RecorderFixture {
  protected:
-  RecorderConfig Config() const {
-    RecorderConfig config;
-    config.out_dir = dir_.string();
-    config.alignment.camera_names = {"top", "front"};
-    config.alignment.image_width_px = kWidth;
-    config.alignment.image_height_px = kHeight;
-    return config;
-  }
-
   // Records episode 3 (5 ticks) from ticks 100..109; `before_tick(k, &state)` may withhold or
   // change what tick k sends (the front frame is sent unless it returns false).
   void RecordFourthEpisode(const std::function<bool(int64_t, arm_state_t*)>& before_tick) {
     Recorder recorder(Config());
-    ImageCodec codec;
     std::string error;
-    EpisodeRequest request;
-    request.num_ticks = 5;
-    ASSERT_TRUE(recorder.Start(request, &error)) << error;
+    ASSERT_TRUE(recorder.Start(Ticks(5), &error)) << error;
     for (int64_t k = 100; k < 110; ++k) {
-      const int64_t utime = 1'000'000 + k * kPeriodUs;
-      arm_state_t state = State(k, utime);
+      arm_state_t state = State(k, Utime(k));
       const bool front = before_tick(k, &state);
-      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
+      recorder.OnFrame(0, FrameAt(k, 0, false), Utime(k));
       if (front) {
-        recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, false, utime), utime);
+        recorder.OnFrame(1, FrameAt(k, 1, false), Utime(k));
       } else if (k == 100) {
         // One frame captured a second before the episode: stale at every tick.
-        recorder.OnFrame(1, Frame(&codec, 0, 1, "front", kWidth, kHeight, false, utime - 1'000'000),
-                         utime);
+        recorder.OnFrame(1, FrameAt(0, 1, false, Utime(k) - Utime(0) - 1'000'000), Utime(k));
       }
-      recorder.OnState(state, utime);
-      recorder.OnCommand(Command(k, utime), utime);
+      recorder.OnState(state, Utime(k));
+      recorder.OnCommand(Command(k, Utime(k)), Utime(k));
     }
   }
 
   void SetUp() override {
-    fs::remove_all(dir_);
     Recorder recorder(Config());
-    ImageCodec codec;
     int64_t k = 0;
     for (int episode = 0; episode < 3; ++episode) {
       std::string error;
-      EpisodeRequest request;
-      request.num_ticks = 10 + episode;
-      ASSERT_TRUE(recorder.Start(request, &error)) << error;
+      ASSERT_TRUE(recorder.Start(Ticks(10 + episode), &error)) << error;
       for (int i = 0; i < 15; ++i, ++k) {
-        const int64_t utime = 1'000'000 + k * kPeriodUs;
-        if (k != 5) {  // one withheld frame in episode 0
-          recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
+        if (k == 5) {  // one withheld frame in episode 0
+          recorder.OnFrame(1, FrameAt(k, 1, false), Utime(k));
+          recorder.OnState(State(k, Utime(k)), Utime(k));
+          recorder.OnCommand(Command(k, Utime(k)), Utime(k));
+        } else {
+          Feed(&recorder, k, k + 1);
         }
-        recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, false, utime), utime);
-        recorder.OnState(State(k, utime), utime);
-        recorder.OnCommand(Command(k, utime), utime);
       }
     }
   }
@@ -90,9 +67,6 @@ class DatasetToolsTest : public ::testing::Test {
     }
     return false;
   }
-
-  testing::ScopedTempDir temp_{"msact_dataset"};
-  const fs::path dir_ = temp_.path();
 };
 
 TEST_F(DatasetToolsTest, InfoSummarisesEveryEpisode) {
@@ -145,18 +119,11 @@ TEST_F(DatasetToolsTest, ActWarningsNameLengthsJpegColoursAndCameraNames) {
   config.jpeg_colour = JpegColour::kStandard;
   {
     Recorder recorder(config);
-    ImageCodec codec;
     std::string error;
-    EpisodeRequest request;
-    request.num_ticks = 10;
-    ASSERT_TRUE(recorder.Start(request, &error)) << error;
-    for (int64_t k = 200; k < 212; ++k) {
-      const int64_t utime = 1'000'000 + k * kPeriodUs;
-      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, true, utime), utime);
-      recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
-      recorder.OnState(State(k, utime), utime);
-      recorder.OnCommand(Command(k, utime), utime);
-    }
+    ASSERT_TRUE(recorder.Start(Ticks(10), &error)) << error;
+    FeedOptions jpeg;
+    jpeg.top_jpeg = jpeg.front_jpeg = true;
+    Feed(&recorder, 200, 212, jpeg);
   }
   warnings = ActLoaderWarnings(dir_.string(), SummarizeDataset(dir_.string()));
   EXPECT_TRUE(mentions("red and blue swapped"));

@@ -8,8 +8,7 @@
 
 #include "services/common/episode_files.h"
 #include "services/recorder/recorder_service.h"
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -17,21 +16,9 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-constexpr int kWidth = 16;
-constexpr int kHeight = 12;
-
-class LogImportTest : public ::testing::Test {
+class LogImportTest : public RecorderFixture {
  protected:
   void SetUp() override { log_path_ = (dir_ / "traffic.lcmlog").string(); }
-
-  RecorderConfig Config(const std::string& out) const {
-    RecorderConfig config;
-    config.out_dir = (dir_ / out).string();
-    config.alignment.camera_names = {"top", "front"};
-    config.alignment.image_width_px = kWidth;
-    config.alignment.image_height_px = kHeight;
-    return config;
-  }
 
   template <typename Msg>
   void Write(lcm::LogFile* log, const std::string& channel, const Msg& msg, int64_t utime) {
@@ -55,9 +42,8 @@ class LogImportTest : public ::testing::Test {
   void WriteLog(bool control, Recorder* live) {
     lcm::LogFile log(log_path_, "w");
     ASSERT_TRUE(log.good());
-    ImageCodec codec;
     for (int64_t k = 0; k < 30; ++k) {
-      const int64_t utime = 1'000'000 + k * kPeriodUs;
+      const int64_t utime = Utime(k);
       if (control && k == 5) {
         recorder_control_t start{};
         start.utime = utime;
@@ -70,8 +56,8 @@ class LogImportTest : public ::testing::Test {
           ASSERT_TRUE(ApplyControl(start, live, &error)) << error;
         }
       }
-      const image_t top = Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime);
-      const image_t front = Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime);
+      const image_t top = FrameAt(k, 0, false);
+      const image_t front = FrameAt(k, 1, true);
       const arm_state_t state = State(k, utime);
       const arm_command_t command = Command(k, utime);
       Write(&log, "CAMERA_TOP", top, utime + 1);
@@ -89,8 +75,6 @@ class LogImportTest : public ::testing::Test {
     }
   }
 
-  testing::ScopedTempDir temp_{"msact_import"};
-  const fs::path dir_ = temp_.path();
   std::string log_path_;
 };
 

@@ -5,8 +5,7 @@
 
 #include <filesystem>
 
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -14,15 +13,11 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-class RecorderServiceTest : public ::testing::Test {
+class RecorderServiceTest : public RecorderFixture {
  protected:
   void SetUp() override {
-    fs::remove_all(dir_);
-    RecorderConfig config;
-    config.out_dir = dir_.string();
+    RecorderConfig config = Config();
     config.alignment.camera_names = {"top"};
-    config.alignment.image_width_px = 8;
-    config.alignment.image_height_px = 6;
     recorder_ = std::make_unique<Recorder>(config);
     dut_ = std::make_unique<RecorderService>(&node_, recorder_.get());
     node_.Subscribe<recorder_status_t>(
@@ -33,7 +28,7 @@ class RecorderServiceTest : public ::testing::Test {
   void PublishTicks(int n) {
     for (int i = 0; i < n; ++i, ++k_) {
       const int64_t utime = clock_.NowUtime();
-      image_t frame = Frame(&codec_, k_, 0, "top", 8, 6, false, utime);
+      image_t frame = Frame(&codec_, k_, 0, "top", kWidth, kHeight, false, utime);
       arm_state_t state = State(k_, utime);
       arm_command_t command = Command(k_, utime);
       node_.Publish("CAMERA_TOP", &frame);
@@ -44,11 +39,8 @@ class RecorderServiceTest : public ::testing::Test {
     }
   }
 
-  testing::ScopedTempDir temp_{"msact_service"};
-  const fs::path dir_ = temp_.path();
   FakeClock clock_;
   LcmNode node_{"memq://", "recorder-service-test", &clock_};
-  ImageCodec codec_;
   std::unique_ptr<Recorder> recorder_;
   std::unique_ptr<RecorderService> dut_;
   std::vector<recorder_status_t> statuses_;

@@ -8,7 +8,7 @@
 
 #include "services/common/episode_files.h"
 #include "tests/common/act_layout.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -16,26 +16,10 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-constexpr int kWidth = 16;
-constexpr int kHeight = 12;
-constexpr int64_t kT0 = 1'700'000'000'000'000;
-
-class RecorderTest : public ::testing::Test {
+class RecorderTest : public RecorderFixture {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("msact_recorder_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   RecorderConfig Config(ImageStorage storage = ImageStorage::kRaw) const {
-    RecorderConfig config;
-    config.out_dir = dir_.string();
-    config.alignment.camera_names = {"top", "front"};
-    config.alignment.image_width_px = kWidth;
-    config.alignment.image_height_px = kHeight;
+    RecorderConfig config = RecorderFixture::Config();
     config.storage = storage;
     config.sim = true;
     config.default_task = "transfer_cube";
@@ -43,31 +27,16 @@ class RecorderTest : public ::testing::Test {
     config.source = "test";
     return config;
   }
-  static int64_t Utime(int64_t k) { return kT0 + k * kPeriodUs; }
 
-  // Ticks [first, last): frames (camera 1 as JPEG), state, command.
+  // Ticks [first, last): frames (camera 1 as JPEG), state, command, received a little late.
   void Run(Recorder* dut, int64_t first, int64_t last, bool front = true) {
-    for (int64_t k = first; k < last; ++k) {
-      dut->OnFrame(0, test_traffic::Frame(&codec_, k, 0, "top", kWidth, kHeight, false, Utime(k)),
-                   Utime(k));
-      if (front) {
-        dut->OnFrame(1,
-                     test_traffic::Frame(&codec_, k, 1, "front", kWidth, kHeight, true, Utime(k)),
-                     Utime(k));
-      }
-      dut->OnState(test_traffic::State(k, Utime(k)), Utime(k) + 100);
-      dut->OnCommand(test_traffic::Command(k, Utime(k)), Utime(k) + 200);
-    }
+    FeedOptions options;
+    options.front_jpeg = true;
+    options.send_front = front;
+    options.state_delay_us = 100;
+    options.command_delay_us = 200;
+    Feed(dut, first, last, options);
   }
-
-  static EpisodeRequest Ticks(int64_t ticks) {
-    EpisodeRequest request;
-    request.num_ticks = ticks;
-    return request;
-  }
-
-  fs::path dir_;
-  ImageCodec codec_;
 };
 
 TEST_F(RecorderTest, RecordsAnEpisodeOfTheRequestedLengthWithItsQualityReport) {

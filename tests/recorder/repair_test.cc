@@ -10,9 +10,7 @@
 
 #include "services/common/episode_files.h"
 #include "services/recorder/dataset_tools.h"
-#include "services/recorder/recorder.h"
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -20,36 +18,22 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-constexpr int kWidth = 16;
-constexpr int kHeight = 12;
-
-class RepairTest : public ::testing::Test {
+class RepairTest : public RecorderFixture {
  protected:
-  void SetUp() override {}
-
   // A child process records `ticks` ticks (flushing every 5) and dies without closing, as a
   // SIGKILLed recorder does.
   std::string CrashMidEpisode(ImageStorage storage, int ticks) {
     const pid_t child = fork();
     if (child == 0) {
-      RecorderConfig config;
-      config.out_dir = dir_.string();
-      config.alignment.camera_names = {"top", "front"};
-      config.alignment.image_width_px = kWidth;
-      config.alignment.image_height_px = kHeight;
+      RecorderConfig config = Config();
       config.storage = storage;
       config.flush_interval_ticks = 5;
       Recorder recorder(config);
       std::string error;
       recorder.Start(EpisodeRequest{}, &error);
-      ImageCodec codec;
-      for (int k = 0; k <= ticks; ++k) {
-        const int64_t utime = 1'000'000 + k * kPeriodUs;
-        recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, false, utime), utime);
-        recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
-        recorder.OnState(State(k, utime), utime);
-        recorder.OnCommand(Command(k, utime), utime);
-      }
+      FeedOptions options;
+      options.front_jpeg = true;
+      Feed(&recorder, 0, ticks + 1, options);
       _exit(0);
     }
     int status = 0;
@@ -57,9 +41,6 @@ class RepairTest : public ::testing::Test {
     EXPECT_TRUE(WIFEXITED(status));
     return EpisodePath(dir_.string(), 0) + ".partial";
   }
-
-  testing::ScopedTempDir temp_{"msact_repair"};
-  const fs::path dir_ = temp_.path();
 };
 
 TEST_F(RepairTest, PartialEpisodeBecomesAValidTruncatedEpisode) {

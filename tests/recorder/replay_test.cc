@@ -6,10 +6,8 @@
 #include <filesystem>
 
 #include "services/common/episode_files.h"
-#include "services/recorder/recorder.h"
 #include "services/recorder/recorder_service.h"
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -17,45 +15,33 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-constexpr int kWidth = 16;
-constexpr int kHeight = 12;
 constexpr int kTicks = 12;
 
-class ReplayTest : public ::testing::Test {
+class ReplayTest : public RecorderFixture {
  protected:
   void SetUp() override {
-    fs::remove_all(dir_);
     Recorder recorder(Config("original"));
-    ImageCodec codec;
     std::string error;
-    EpisodeRequest request;
-    request.num_ticks = kTicks;
-    ASSERT_TRUE(recorder.Start(request, &error));
-    for (int64_t k = 0; k <= kTicks; ++k) {
-      const int64_t utime = 1'000'000 + k * kPeriodUs;
-      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, true, utime - 3000), utime);
-      recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
-      recorder.OnState(State(k, utime), utime);
-      recorder.OnCommand(Command(k, utime), utime);
-    }
+    ASSERT_TRUE(recorder.Start(Ticks(kTicks), &error));
+    Feed(&recorder, 0, kTicks + 1, Jpeg(/*top_capture_offset_us=*/-3000));
     original_ = EpisodePath((dir_ / "original").string(), 0);
     ASSERT_TRUE(fs::exists(original_));
   }
 
   RecorderConfig Config(const std::string& out) const {
-    RecorderConfig config;
-    config.out_dir = (dir_ / out).string();
-    config.alignment.camera_names = {"top", "front"};
-    config.alignment.image_width_px = kWidth;
-    config.alignment.image_height_px = kHeight;
+    RecorderConfig config = RecorderFixture::Config(out);
     config.storage = ImageStorage::kJpeg;
     // Stored as sent, so replay can send the very bytes (ALOHA's colours: the last test).
     config.jpeg_colour = JpegColour::kStandard;
     return config;
   }
+  static FeedOptions Jpeg(int64_t top_capture_offset_us) {
+    FeedOptions options;
+    options.top_jpeg = options.front_jpeg = true;
+    options.top_capture_offset_us = top_capture_offset_us;
+    return options;
+  }
 
-  testing::ScopedTempDir temp_{"msact_replay"};
-  const fs::path dir_ = temp_.path();
   std::string original_;
 };
 
@@ -126,18 +112,9 @@ TEST_F(ReplayTest, AlohaColourFramesAreSentInStandardColours) {
   config.jpeg_colour = JpegColour::kAloha;
   {
     Recorder recorder(config);
-    ImageCodec codec;
     std::string error;
-    EpisodeRequest request;
-    request.num_ticks = 3;
-    ASSERT_TRUE(recorder.Start(request, &error));
-    for (int64_t k = 0; k <= 3; ++k) {
-      const int64_t utime = 1'000'000 + k * kPeriodUs;
-      recorder.OnFrame(0, Frame(&codec, k, 0, "top", kWidth, kHeight, true, utime), utime);
-      recorder.OnFrame(1, Frame(&codec, k, 1, "front", kWidth, kHeight, true, utime), utime);
-      recorder.OnState(State(k, utime), utime);
-      recorder.OnCommand(Command(k, utime), utime);
-    }
+    ASSERT_TRUE(recorder.Start(Ticks(3), &error));
+    Feed(&recorder, 0, 4, Jpeg(0));
   }
   FakeClock clock;
   LcmNode node("memq://", "replay-test", &clock);

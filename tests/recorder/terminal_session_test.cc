@@ -7,8 +7,7 @@
 #include <sstream>
 
 #include "services/common/episode_files.h"
-#include "tests/common/test_support.h"
-#include "tests/recorder/test_traffic.h"
+#include "tests/recorder/recorder_fixture.h"
 
 namespace msact::recorder {
 namespace {
@@ -16,15 +15,11 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-class TerminalSessionTest : public ::testing::Test {
+class TerminalSessionTest : public RecorderFixture {
  protected:
   void SetUp() override {
-    fs::remove_all(dir_);
-    RecorderConfig config;
-    config.out_dir = dir_.string();
+    RecorderConfig config = Config();
     config.alignment.camera_names = {"top"};
-    config.alignment.image_width_px = 8;
-    config.alignment.image_height_px = 6;
     recorder_ = std::make_unique<Recorder>(config);
     TerminalSession::Config session;
     session.num_episodes = 2;
@@ -38,7 +33,7 @@ class TerminalSessionTest : public ::testing::Test {
     bool running = true;
     for (int i = 0; i < n; ++i, ++k_) {
       const int64_t utime = 1'000'000 + k_ * kPeriodUs;
-      recorder_->OnFrame(0, Frame(&codec_, k_, 0, "top", 8, 6, false, utime), utime);
+      recorder_->OnFrame(0, Frame(&codec_, k_, 0, "top", kWidth, kHeight, false, utime), utime);
       recorder_->OnState(State(k_, utime), utime);
       clock_.AdvanceNs(kPeriodUs * 1000);
       running = dut_->Step(std::nullopt);
@@ -52,10 +47,7 @@ class TerminalSessionTest : public ::testing::Test {
     ASSERT_EQ(recorder_->state(), Recorder::State::kStartPending);
   }
 
-  testing::ScopedTempDir temp_{"msact_terminal"};
-  const fs::path dir_ = temp_.path();
   FakeClock clock_;
-  ImageCodec codec_;
   std::ostringstream out_;
   std::unique_ptr<Recorder> recorder_;
   std::unique_ptr<TerminalSession> dut_;

@@ -2,35 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/test_messages.h"
+
 namespace msact::viewer {
 namespace {
 
 image_t Frame(const std::string& camera, int64_t seq, int64_t utime) {
-  image_t f{};
-  f.utime = utime;
-  f.seq = seq;
-  f.camera_name = camera;
-  f.width = 4;
-  f.height = 2;
-  f.row_stride = 12;
-  f.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-  f.data.assign(24, static_cast<uint8_t>(seq));
-  f.size = 24;
-  return f;
+  return testing::RgbFrame(camera, 4, 2, utime, seq, static_cast<uint8_t>(seq));
 }
 
+// One point at (x_px, 1) on a 5x3 frame, predicted to go to (1, 1) then (4, 2) [px].
 attention_points_t Attention(const std::string& camera, int64_t frame_utime, float x_px) {
-  attention_points_t a{};
-  a.seq = 7;
-  a.num_cameras = 1;
-  a.num_points = 1;
-  a.num_future_steps = 2;
-  a.camera_names = {camera};
-  a.image_width = {5};
-  a.image_height = {3};
-  a.frame_utime = {frame_utime};
-  a.points_xy = {{{x_px / 4, 0.5f}}};
-  a.points_px = {{{x_px, 1.0f}}};
+  attention_points_t a = testing::AttentionPoints(camera, 5, 3, frame_utime, {{x_px, 1.0f}}, 2);
   a.future_xy = {{{{0.25f, 0.5f}}, {{1.0f, 1.0f}}}};
   return a;
 }

@@ -4,22 +4,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/common/test_messages.h"
+
 namespace msact::viewer {
 namespace {
 
-image_t Frame(int64_t seq, int64_t utime) {
-  image_t f{};
-  f.seq = seq;
-  f.utime = utime;
-  f.camera_name = "top";
-  f.width = 2;
-  f.height = 1;
-  f.row_stride = 6;
-  f.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-  f.data.assign(6, 0);
-  f.size = 6;
-  return f;
-}
+image_t Frame(int64_t seq, int64_t utime) { return testing::RgbFrame("top", 2, 1, utime, seq); }
 
 TEST(LiveViewTest, TheSnapshotCarriesTheOverlayOfItsFrameAndTheBanners) {
   LiveView::Config config;
@@ -27,18 +17,8 @@ TEST(LiveViewTest, TheSnapshotCarriesTheOverlayOfItsFrameAndTheBanners) {
   LiveView live(config);
   live.cameras().OnFrame("top", Frame(0, 100), 1'000'000);
   live.cameras().OnFrame("top", Frame(1, 120), 1'020'000);
-  attention_points_t a{};
+  attention_points_t a = testing::AttentionPoints("top", 2, 1, 100, {{0, 0}, {1, 0}});
   a.seq = 3;
-  a.num_cameras = 1;
-  a.num_points = 2;
-  a.num_future_steps = 0;
-  a.camera_names = {"top"};
-  a.image_width = {2};
-  a.image_height = {1};
-  a.frame_utime = {100};
-  a.points_xy = {{{0, 0}, {1, 0}}};
-  a.points_px = {{{0, 0}, {1, 0}}};
-  a.future_xy = {{}};
   live.cameras().OnAttention(a);
   arm_state_t holding{};
   holding.num_joints = 0;

@@ -15,6 +15,7 @@
 #include "services/common/channels.h"
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
+#include "tests/common/test_messages.h"
 #include "tests/common/test_support.h"
 #include "tests/viewer/http_test_client.h"
 
@@ -25,16 +26,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 image_t RawFrame(int64_t utime, uint8_t value) {
-  image_t f{};
-  f.utime = utime;
-  f.camera_name = "top";
-  f.width = 16;
-  f.height = 8;
-  f.row_stride = 48;
-  f.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-  f.data.assign(16 * 8 * 3, value);
-  f.size = static_cast<int32_t>(f.data.size());
-  return f;
+  return testing::RgbFrame("top", 16, 8, utime, 0, value);
 }
 
 // Writes a 3-tick, one-camera raw episode whose frames are uniformly 10, 20, 30.

@@ -2,20 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/test_messages.h"
+
 namespace msact::policy {
 namespace {
 
 image_t Frame(const std::string& camera, int64_t utime, int width = 8, int height = 6) {
-  image_t m;
-  m.utime = utime;
-  m.camera_name = camera;
-  m.width = width;
-  m.height = height;
-  m.row_stride = width * 3;
-  m.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-  m.size = width * height * 3;
-  m.data.assign(m.size, static_cast<uint8_t>(utime % 251));
-  return m;
+  return testing::RgbFrame(camera, width, height, utime, 0, static_cast<uint8_t>(utime % 251));
 }
 
 arm_state_t State(int64_t utime, int64_t seq, int joints = 14) {
