@@ -140,9 +140,10 @@ int RunBridge(const RunConfig& config) {
   InstallShutdownHandlers();
   ArmBridge bridge(options, &robot, arms[static_cast<int>(ArmRole::kFollower)],
                    arms[static_cast<int>(ArmRole::kLeader)], &node);
-  bridge.Start();
+  bridge.Start(ShutdownRequested);
   const auto start = std::chrono::steady_clock::now();
   bridge.Run([&] {
+    if (ShutdownRequested()) return true;
     if (emulated && config.emulated_leader_motion) {
       const double t =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -6,7 +6,6 @@
 #include <cmath>
 
 #include "services/common/rate_loop.h"
-#include "services/common/shutdown.h"
 
 namespace msact::arm_bridge {
 namespace {
@@ -409,7 +408,7 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
 
 void ArmBridge::MoveSlowly(
     const std::vector<std::pair<ArmInterface*, std::array<double, 7>>>& targets,
-    const std::string& what) {
+    const std::string& what, const StopPredicate& should_stop) {
   phase_detail_ = what;
   ReadArms();
   std::vector<std::array<double, 7>> starts;
@@ -426,9 +425,7 @@ void ArmBridge::MoveSlowly(
   RateLoop loop(aloha::kControlPeriodUs, clock_);
   loop.Start();
   for (int step = 1; step <= steps; ++step) {
-    // A signal during the start-up move cuts it short (Stop parks the arms next); the shut-down
-    // move itself runs to the end.
-    if (!stopping_ && ShutdownRequested()) return;
+    if (StopRequested(should_stop)) return;
     loop.Wait();
     ReadArms();
     PublishStates();
@@ -464,7 +461,7 @@ void ArmBridge::MoveSlowly(
   }
 }
 
-void ArmBridge::Start() {
+void ArmBridge::Start(const StopPredicate& should_stop) {
   node_->SetState(service_heartbeat_t::STATE_STARTING, "configuring the arms");
   for (ArmInterface* arm : ActiveArms()) {
     if (!arm->Configure()) throw BridgeError(arm->last_error());
@@ -487,7 +484,7 @@ void ArmBridge::Start() {
         pose[kGripper] = arm->codec().spec().gripper_rest;
         targets.emplace_back(arm, pose);
       }
-      MoveSlowly(targets, "moving to the start pose");
+      MoveSlowly(targets, "moving to the start pose", should_stop);
     }
     if (options_.mode == BridgeMode::kTeleop) {
       for (ArmInterface* leader : leaders_) {  // the operator moves them
@@ -506,10 +503,10 @@ void ArmBridge::Start() {
   spdlog::info("arm bridge running in {} mode", BridgeModeName(options_.mode));
 }
 
-void ArmBridge::Run(const std::function<bool()>& should_stop) {
+void ArmBridge::Run(const StopPredicate& should_stop) {
   RateLoop loop(aloha::kControlPeriodUs, clock_);
   loop.Start();
-  while (!ShutdownRequested() && !(should_stop && should_stop())) {
+  while (!StopRequested(should_stop)) {
     // Between ticks: LCM, also after a tick that overran.
     loop.WaitHandling([this](int timeout_ms) { node_->HandleFor(timeout_ms); });
     Tick();
@@ -518,7 +515,6 @@ void ArmBridge::Run(const std::function<bool()>& should_stop) {
 
 void ArmBridge::Stop() {
   ready_ = false;
-  stopping_ = true;
   if (options_.mode == BridgeMode::kPassive) return;
   node_->SetState(service_heartbeat_t::STATE_STOPPING, "moving to the safe pose");
   std::vector<ArmInterface*> parked;
@@ -536,7 +532,8 @@ void ArmBridge::Stop() {
       if (!arm->faulted() && arm->active())
         targets.emplace_back(arm, arm->codec().spec().safe_pose);
     }
-    MoveSlowly(targets, "shutting down: moving to the safe pose");
+    // The shut-down move runs to its end, whatever asks the process to stop.
+    MoveSlowly(targets, "shutting down: moving to the safe pose", {});
   }
   if (!options_.torque_off_on_exit) return;
   for (ArmInterface* arm : parked) {

@@ -18,6 +18,7 @@
 #include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
+#include "services/common/stop_predicate.h"
 
 namespace msact::arm_bridge {
 
@@ -97,10 +98,11 @@ class ArmBridge {
   ArmBridge& operator=(const ArmBridge&) = delete;
 
   /// Configures the arms, turns torque on and runs the start-up ceremony (teleop: then torque
-  /// off the leaders). @throws BridgeError when an arm cannot be configured.
-  void Start();
-  /// Ticks at 50 Hz until ShutdownRequested() or `should_stop` returns true.
-  void Run(const std::function<bool()>& should_stop = nullptr);
+  /// off the leaders); `should_stop` cuts the start-up move short (Stop parks the arms next).
+  /// @throws BridgeError when an arm cannot be configured.
+  void Start(const StopPredicate& should_stop = {});
+  /// Ticks at 50 Hz until `should_stop` says stop.
+  void Run(const StopPredicate& should_stop);
   /// The shut-down ceremony: healthy arms to their safe pose, then torque off.
   void Stop();
   /// One tick without waiting (Run calls it; tests drive it directly).
@@ -135,8 +137,9 @@ class ArmBridge {
   /// Writes a just-accepted command or chunk at once (unless the last write was too recent).
   void WriteNewInput();
   /// Moves arms to per-arm targets [command units] slowly, reading and publishing as it goes.
+  /// `should_stop` cuts it short.
   void MoveSlowly(const std::vector<std::pair<ArmInterface*, std::array<double, 7>>>& targets,
-                  const std::string& what);
+                  const std::string& what, const StopPredicate& should_stop);
   static std::array<double, aloha::kJointsPerArm> CommandUnits(const ArmInterface& arm);
   JointVector FollowerCommandUnits() const;
 
@@ -151,7 +154,6 @@ class ArmBridge {
   RateLimitedLog reject_log_;
 
   bool ready_ = false;
-  bool stopping_ = false;
   int64_t last_write_ns_ = -1;
   bool command_pending_ = false;  // accepted but not yet written
   bool chunk_is_newest_ = false;

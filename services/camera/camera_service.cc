@@ -9,7 +9,6 @@
 #include "services/camera/frame_timing.h"
 #include "services/common/channels.h"
 #include "services/common/robot_spec.h"
-#include "services/common/shutdown.h"
 
 namespace msact::camera {
 namespace {
@@ -93,7 +92,7 @@ void CameraService::WaitForFirstFrames() {
   }
 }
 
-void CameraService::Run(const std::function<bool()>& should_stop) {
+void CameraService::Run(const StopPredicate& should_stop) {
   // Tick on the grid the synthetic sources take their frames on, whenever this thread wakes.
   const int64_t period_ns = loop_.period_us() * 1000;
   const int64_t grid_ns = (clock_->MonotonicNs() / period_ns + 1) * period_ns;
@@ -105,7 +104,7 @@ void CameraService::Run(const std::function<bool()>& should_stop) {
     camera.overwritten_before_start = camera.worker->counters().overwritten;
   }
   Tick();
-  while (!ShutdownRequested() && !(should_stop && should_stop())) {
+  while (!StopRequested(should_stop)) {
     node_->HandleFor(0);
     loop_.Wait();
     Tick();

@@ -14,6 +14,7 @@
 #include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/rate_loop.h"
+#include "services/common/stop_predicate.h"
 
 namespace msact::camera {
 
@@ -85,10 +86,9 @@ class CameraService {
   CameraService(const CameraService&) = delete;
   CameraService& operator=(const CameraService&) = delete;
 
-  /// Publishes at rate_hz until ShutdownRequested() or `should_stop` (checked every tick)
-  /// returns true; handles the node's LCM traffic and heartbeat in between; ends with a
-  /// STOPPING heartbeat.
-  void Run(const std::function<bool()>& should_stop = nullptr);
+  /// Publishes at rate_hz until `should_stop` (asked every tick) says stop; handles the node's
+  /// LCM traffic and heartbeat in between; ends with a STOPPING heartbeat.
+  void Run(const StopPredicate& should_stop);
   /// One tick of the loop: publish new frames, check health, refresh metrics once a second.
   void Tick();
 

@@ -122,7 +122,7 @@ int RunService(const CommonOptions& common, const RunFlags& flags,
     sources.push_back(MakeCameraSource(camera, &node.clock()));
   }
   CameraService service(config, std::move(sources), &node);
-  service.Run();
+  service.Run(ShutdownRequested);
   return 0;
 }
 

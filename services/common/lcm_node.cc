@@ -7,7 +7,6 @@
 #include <fstream>
 
 #include "services/common/channels.h"
-#include "services/common/shutdown.h"
 
 namespace msact {
 
@@ -79,8 +78,8 @@ int LcmNode::Drain() {
   return handled;
 }
 
-void LcmNode::Spin(int poll_ms, const std::function<bool()>& should_stop) {
-  while (!ShutdownRequested() && !(should_stop && should_stop())) HandleFor(poll_ms);
+void LcmNode::Spin(int poll_ms, const StopPredicate& should_stop) {
+  while (!StopRequested(should_stop)) HandleFor(poll_ms);
 }
 
 void LcmNode::SetState(int8_t state, const std::string& detail) {

@@ -16,6 +16,7 @@
 #include "services/common/logging.h"
 #include "services/common/message_validation.h"
 #include "services/common/seq_tracker.h"
+#include "services/common/stop_predicate.h"
 
 namespace msact {
 
@@ -112,8 +113,8 @@ class LcmNode {
   int HandleFor(int timeout_ms);
   /// Handles every message already queued without blocking; returns how many.
   int Drain();
-  /// Loops on HandleFor until ShutdownRequested() or `should_stop` returns true.
-  void Spin(int poll_ms = 100, const std::function<bool()>& should_stop = nullptr);
+  /// Loops on HandleFor until `should_stop` says stop.
+  void Spin(int poll_ms, const StopPredicate& should_stop);
 
   // Heartbeat content.
   void SetState(int8_t state, const std::string& detail = "");

@@ -260,7 +260,7 @@ int main(int argc, char** argv) {
       LcmNode node(ResolveLcmUrl(common.lcm_url), kServiceName);
       node.SetState(service_heartbeat_t::STATE_RUNNING, "replay " + replay_config.episode_path);
       EpisodeReplayer replayer(replay_config, &node, &DefaultClock());
-      const int64_t published = replayer.Run();
+      const int64_t published = replayer.Run(ShutdownRequested);
       std::cout << "published " << published << " of " << replayer.num_ticks() << " ticks\n";
       return 0;
     }

@@ -4,7 +4,6 @@
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
-#include "services/common/shutdown.h"
 #include "services/recorder/recorder_service.h"
 
 namespace msact::recorder {
@@ -26,7 +25,7 @@ EpisodeReplayer::~EpisodeReplayer() = default;
 
 int64_t EpisodeReplayer::num_ticks() const { return impl_->reader.num_ticks(); }
 
-int64_t EpisodeReplayer::Run() {
+int64_t EpisodeReplayer::Run(const StopPredicate& should_stop) {
   const ReplayConfig& config = impl_->config;
   const EpisodeReader& reader = impl_->reader;
   LcmNode& node = *impl_->node;
@@ -62,7 +61,7 @@ int64_t EpisodeReplayer::Run() {
   const std::array<std::string, aloha::kNumJoints>& names = aloha::JointNames();
   Image frame;
   int64_t published = 0;
-  for (int64_t t = 0; t < ticks && !ShutdownRequested(); ++t) {
+  for (int64_t t = 0; t < ticks && !StopRequested(should_stop); ++t) {
     if (speed > 0) {
       clock.SleepUntilNs(start_ns + static_cast<int64_t>((utime[t] - origin) * 1000 / speed));
     }

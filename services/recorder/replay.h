@@ -5,6 +5,7 @@
 
 #include "services/common/clock.h"
 #include "services/common/lcm_node.h"
+#include "services/common/stop_predicate.h"
 
 namespace msact::recorder {
 
@@ -34,9 +35,10 @@ class EpisodeReplayer {
   EpisodeReplayer(const EpisodeReplayer&) = delete;
   EpisodeReplayer& operator=(const EpisodeReplayer&) = delete;
 
-  /// Publishes every tick; returns how many were published (fewer when ShutdownRequested()).
-  /// @throws EpisodeFormatError when the file turns out unreadable mid-way.
-  int64_t Run();
+  /// Publishes every tick; returns how many were published (fewer when `should_stop`, asked
+  /// before each tick, says stop). @throws EpisodeFormatError when the file turns out
+  /// unreadable mid-way.
+  int64_t Run(const StopPredicate& should_stop);
 
   int64_t num_ticks() const;
 

@@ -87,7 +87,7 @@ int Run(const Flags& f) {
   LcmNode node(ResolveLcmUrl(f.common.lcm_url), "msact-sim");
   SimService service(ServiceConfig(f), LoadRobotConfig(f.common), &node, &DefaultClock());
   spdlog::info("running {} in {} mode on {}", f.task, f.mode, node.url());
-  service.Run();
+  service.Run(ShutdownRequested);
   return 0;
 }
 
@@ -125,7 +125,8 @@ int Eval(const Flags& f) {
   SimService service(config, LoadRobotConfig(f.common), &node, &DefaultClock());
   spdlog::info("waiting up to {:.0f} s for a policy to answer on {}", f.wait_for_policy_s,
                node.url());
-  if (!service.WaitForResponder(static_cast<int64_t>(f.wait_for_policy_s * 1e6))) {
+  if (!service.WaitForResponder(static_cast<int64_t>(f.wait_for_policy_s * 1e6),
+                                ShutdownRequested)) {
     throw std::runtime_error("no policy answered ALOHA_STATE on " + node.url());
   }
   std::unique_ptr<EpisodeTracer> tracer;
@@ -148,7 +149,7 @@ int Eval(const Flags& f) {
       std::ifstream in(kept);
       outcomes.push_back(EpisodeFromJson(std::string(std::istreambuf_iterator<char>(in), {})));
     } else {
-      outcomes.push_back(service.RunEpisode(seed, f.episode_ticks));
+      outcomes.push_back(service.RunEpisode(seed, f.episode_ticks, ShutdownRequested));
       if (ShutdownRequested()) {  // cut short: not a result
         outcomes.pop_back();
         break;
@@ -281,7 +282,7 @@ int main(int argc, char** argv) {
       ScriptedTeleop dut(
           {ParseTaskId(f.task), f.seed, f.episodes, f.episode_ticks, f.control_recorder},
           msact::LoadRobotConfig(f.common), &node);
-      return dut.Run();
+      return dut.Run(msact::ShutdownRequested);
     }
     BenchConfig bench_config;
     bench_config.scene_files = bench_scenes;

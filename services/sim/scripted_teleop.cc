@@ -5,7 +5,6 @@
 #include "msact/sim_control_t.hpp"
 #include "services/common/channels.h"
 #include "services/common/progress.h"
-#include "services/common/shutdown.h"
 
 namespace msact::sim {
 namespace {
@@ -26,7 +25,7 @@ ScriptedTeleop::ScriptedTeleop(const ScriptedTeleopConfig& config, const RobotCo
   node_->SetState(service_heartbeat_t::STATE_RUNNING);
 }
 
-bool ScriptedTeleop::ResetSim(uint64_t seed) {
+bool ScriptedTeleop::ResetSim(uint64_t seed, const StopPredicate& should_stop) {
   sim_control_t control;
   control.utime = node_->clock().NowUtime();
   control.command = sim_control_t::COMMAND_RESET;
@@ -34,7 +33,7 @@ bool ScriptedTeleop::ResetSim(uint64_t seed) {
   control.seed = static_cast<int64_t>(seed);
   control.step_mode = 0;
   const int64_t give_up = node_->clock().NowUtime() + kSilenceLimitUs;
-  while (!ShutdownRequested() && node_->clock().NowUtime() < give_up) {
+  while (!StopRequested(should_stop) && node_->clock().NowUtime() < give_up) {
     node_->Publish(kSimControlChannel, &control);
     statuses_.clear();
     const int64_t retry = node_->clock().NowUtime() + kResetRetryUs;
@@ -65,25 +64,25 @@ void ScriptedTeleop::SendRecorderControl(int8_t command) {
   node_->Publish(kRecorderControlChannel, &control);
 }
 
-int ScriptedTeleop::Run() {
+int ScriptedTeleop::Run(const StopPredicate& should_stop) {
   ProgressBar progress("scripted-teleop", config_.episodes, stderr, &node_->clock(), 2.0);
-  for (int e = 0; e < config_.episodes && !ShutdownRequested(); ++e) {
+  for (int e = 0; e < config_.episodes && !StopRequested(should_stop); ++e) {
     const uint64_t seed = config_.first_seed + e;
     const std::vector<JointCommand> commands =
         ScriptedJointTrajectory(config_.task, seed, robot_, config_.episode_ticks);
-    if (!ResetSim(seed)) {
+    if (!ResetSim(seed, should_stop)) {
       spdlog::error("the sim did not confirm the reset to seed {}", seed);
       return 1;
     }
     if (config_.control_recorder) {
       // Start recording, then reset once more so the recorder sees the episode from tick 0.
       SendRecorderControl(recorder_control_t::COMMAND_START);
-      if (!ResetSim(seed)) return 1;
+      if (!ResetSim(seed, should_stop)) return 1;
     }
     int64_t next_tick = 0;
     int64_t last_progress_utime = node_->clock().NowUtime();
     while (next_tick < config_.episode_ticks) {
-      if (ShutdownRequested()) {
+      if (StopRequested(should_stop)) {
         if (config_.control_recorder) SendRecorderControl(recorder_control_t::COMMAND_STOP);
         return 1;
       }

@@ -7,6 +7,7 @@
 #include "msact/sim_task_status_t.hpp"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
+#include "services/common/stop_predicate.h"
 #include "services/sim/scripted_demo.h"
 
 namespace msact::sim {
@@ -31,12 +32,13 @@ struct ScriptedTeleopConfig {
 class ScriptedTeleop {
  public:
   ScriptedTeleop(const ScriptedTeleopConfig& config, const RobotConfig& robot, LcmNode* node);
-  /// Runs every episode; returns 0, or 1 when the sim stopped answering.
-  int Run();
+  /// Runs every episode; returns 0, or 1 when the sim stopped answering or `should_stop` cut
+  /// the run short.
+  int Run(const StopPredicate& should_stop);
 
  private:
   // Sends a reset and waits until the sim reports tick 0 of `seed` published after it.
-  bool ResetSim(uint64_t seed);
+  bool ResetSim(uint64_t seed, const StopPredicate& should_stop);
   void SendRecorderControl(int8_t command);
 
   ScriptedTeleopConfig config_;

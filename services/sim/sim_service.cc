@@ -4,7 +4,6 @@
 
 #include "msact/service_heartbeat_t.hpp"
 #include "services/common/channels.h"
-#include "services/common/shutdown.h"
 
 namespace msact::sim {
 
@@ -193,7 +192,7 @@ void SimService::PublishObservation() {
   node_->Publish(kSimTaskStatusChannel, &status);
 }
 
-TickReport SimService::RunTick() {
+TickReport SimService::RunTick(const StopPredicate& should_stop) {
   ApplyPendingControl();
   tick_answered_ = false;
   PublishObservation();
@@ -201,7 +200,7 @@ TickReport SimService::RunTick() {
   switch (mode_) {
     case StepMode::kLockstep: {
       const int64_t deadline = observation_publish_ns_ + config_.lockstep_timeout_us * 1000;
-      while (!tick_answered_ && !pending_reset_ && !ShutdownRequested()) {
+      while (!tick_answered_ && !pending_reset_ && !StopRequested(should_stop)) {
         const int64_t left_ns = deadline - clock_->MonotonicNs();
         if (left_ns <= 0) break;
         node_->HandleFor(static_cast<int>(std::min<int64_t>(left_ns / 1'000'000 + 1, 100)));
@@ -254,14 +253,14 @@ void SimService::UpdateMetrics() {
   node_->SetMetric("reward_stage", sim_->reward_stage());
 }
 
-void SimService::Run() {
-  while (!ShutdownRequested()) RunTick();
+void SimService::Run(const StopPredicate& should_stop) {
+  while (!StopRequested(should_stop)) RunTick(should_stop);
 }
 
-bool SimService::WaitForResponder(int64_t timeout_us) {
+bool SimService::WaitForResponder(int64_t timeout_us, const StopPredicate& should_stop) {
   const int64_t deadline = clock_->MonotonicNs() + timeout_us * 1000;
   tick_answered_ = false;
-  while (!ShutdownRequested() && clock_->MonotonicNs() < deadline) {
+  while (!StopRequested(should_stop) && clock_->MonotonicNs() < deadline) {
     PublishObservation();
     const int64_t republish = clock_->MonotonicNs() + 500'000'000;
     while (!tick_answered_ && clock_->MonotonicNs() < std::min(republish, deadline)) {
@@ -272,14 +271,14 @@ bool SimService::WaitForResponder(int64_t timeout_us) {
   return false;
 }
 
-EpisodeOutcome SimService::RunEpisode(uint64_t seed, int ticks) {
+EpisodeOutcome SimService::RunEpisode(uint64_t seed, int ticks, const StopPredicate& should_stop) {
   Reset(config_.task, seed);
   if (tracer_ != nullptr) tracer_->BeginEpisode();
   EpisodeOutcome outcome;
   outcome.seed = seed;
   double response_sum_ms = 0;
-  for (int t = 0; t < ticks && !ShutdownRequested(); ++t) {
-    const TickReport report = RunTick();
+  for (int t = 0; t < ticks && !StopRequested(should_stop); ++t) {
+    const TickReport report = RunTick(should_stop);
     ++outcome.ticks;
     if (report.answered) {
       ++outcome.answered_ticks;

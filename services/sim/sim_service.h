@@ -18,6 +18,7 @@
 #include "services/common/logging.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
+#include "services/common/stop_predicate.h"
 #include "services/sim/aloha_sim.h"
 #include "services/sim/episode_trace.h"
 #include "services/sim/evaluation.h"
@@ -89,14 +90,16 @@ class SimService {
   /// Starts a new episode (the scene is rebuilt when the task changes).
   void Reset(TaskId task, uint64_t seed);
   /// Publishes this tick's observation, waits per step mode, applies the command, steps.
-  TickReport RunTick();
-  /// Runs ticks until ShutdownRequested().
-  void Run();
+  /// `should_stop` cuts a lockstep wait short (the tick then holds).
+  TickReport RunTick(const StopPredicate& should_stop = {});
+  /// Runs ticks until `should_stop` says stop.
+  void Run(const StopPredicate& should_stop);
   /// Re-publishes the current observation (without stepping) until some process answers it,
-  /// so an evaluation does not start before the policy is up. Returns false on timeout.
-  bool WaitForResponder(int64_t timeout_us);
-  /// One evaluation episode: Reset(seed), then `ticks` ticks in the current step mode.
-  EpisodeOutcome RunEpisode(uint64_t seed, int ticks);
+  /// so an evaluation does not start before the policy is up. Returns false on timeout or stop.
+  bool WaitForResponder(int64_t timeout_us, const StopPredicate& should_stop);
+  /// One evaluation episode: Reset(seed), then `ticks` ticks in the current step mode, fewer
+  /// when `should_stop` says stop.
+  EpisodeOutcome RunEpisode(uint64_t seed, int ticks, const StopPredicate& should_stop);
 
   /// Records every episode's ticks for the attention analyses while set (borrowed; nullptr
   /// stops recording). Its camera must be one of config.cameras.

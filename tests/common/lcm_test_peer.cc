@@ -35,6 +35,6 @@ int main(int argc, char** argv) {
     node.PublishAsIs("ALOHA_STATE", state);
     node.HandleFor(period_ms);
   }
-  node.Spin(50);
+  node.Spin(50, msact::ShutdownRequested);
   return 0;
 }

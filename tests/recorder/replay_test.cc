@@ -62,7 +62,7 @@ TEST_F(ReplayTest, PublishesEveryTickAtTheRequestedPace) {
   config.speed = 2;
   EpisodeReplayer dut(config, &node, &clock);
   const int64_t start_ns = clock.MonotonicNs();
-  EXPECT_EQ(dut.Run(), kTicks);
+  EXPECT_EQ(dut.Run({}), kTicks);
   EXPECT_EQ(clock.MonotonicNs() - start_ns, (kTicks - 1) * kPeriodUs * 1000 / 2);
   ASSERT_EQ(states.size(), static_cast<size_t>(kTicks));
   ASSERT_EQ(commands.size(), static_cast<size_t>(kTicks));
@@ -81,6 +81,17 @@ TEST_F(ReplayTest, PublishesEveryTickAtTheRequestedPace) {
   }
 }
 
+TEST_F(ReplayTest, TheStopPredicateEndsTheReplayBetweenTicks) {
+  FakeClock clock;
+  LcmNode node("memq://", "replay-test", &clock);
+  ReplayConfig config;
+  config.episode_path = original_;
+  config.speed = 0;
+  EpisodeReplayer dut(config, &node, &clock);
+  int asked = 0;
+  EXPECT_EQ(dut.Run([&] { return ++asked > 5; }), 5);
+}
+
 TEST_F(ReplayTest, RecordingAReplayReproducesTheEpisode) {
   FakeClock clock;
   LcmNode node("memq://", "replay-test", &clock);
@@ -91,7 +102,7 @@ TEST_F(ReplayTest, RecordingAReplayReproducesTheEpisode) {
   ReplayConfig config;
   config.episode_path = original_;
   EpisodeReplayer dut(config, &node, &clock);
-  dut.Run();
+  dut.Run({});
   node.Drain();
   recorder.Stop();
   std::optional<EpisodeResult> result = recorder.TakeResult();
@@ -125,7 +136,7 @@ TEST_F(ReplayTest, AlohaColourFramesAreSentInStandardColours) {
   replay.episode_path = EpisodePath((dir_ / "aloha").string(), 0);
   replay.speed = 0;
   EpisodeReplayer dut(replay, &node, &clock);
-  EXPECT_EQ(dut.Run(), 3);
+  EXPECT_EQ(dut.Run({}), 3);
   node.Drain();
   ASSERT_EQ(top.size(), 3u);
   EpisodeReader reader(replay.episode_path);

@@ -182,6 +182,29 @@ TEST_F(SimServiceTest, LockstepAdvancesOneTickPerAnswerAndHoldsOnTimeout) {
 // #15.11: in realtime mode a tick whose rendering outlasted the 20 ms period went on without
 // handling LCM at all, so a loaded host's sim took no commands, resets or heartbeats. In-process
 // (memq, one node for both sides): the test plays the slow renderer by sleeping between ticks.
+// In process, on memq and a fake clock that never moves: only the stop predicate ends a wait.
+TEST(SimServiceInProcessTest, TheStopPredicateEndsAnEpisodeAndCutsALockstepWaitShort) {
+  FakeClock clock;
+  LcmNode node("memq://", "msact-sim", &clock);
+  sim::SimServiceConfig config;
+  config.cameras = {};
+  config.mode = sim::StepMode::kFast;
+  sim::SimService dut(config, RobotConfig::OriginalAloha(), &node, &clock);
+  int asked = 0;
+  const sim::EpisodeOutcome outcome = dut.RunEpisode(1, 100, [&] { return ++asked > 7; });
+  EXPECT_EQ(outcome.ticks, 7);
+
+  // Lockstep with nobody answering: the fake clock never reaches the timeout, so the tick
+  // returns only because the predicate asked it to, and holds.
+  dut.set_mode(sim::StepMode::kLockstep);
+  const int64_t held_before = dut.held_ticks();
+  asked = 0;
+  const sim::TickReport report = dut.RunTick([&] { return ++asked > 3; });
+  EXPECT_FALSE(report.answered);
+  EXPECT_EQ(asked, 4);
+  EXPECT_EQ(dut.held_ticks(), held_before + 1);
+}
+
 TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
   LcmNode node("memq://", "msact-sim");
   std::optional<arm_state_t> state;

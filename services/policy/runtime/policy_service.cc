@@ -14,7 +14,6 @@
 #include "services/common/channels.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
-#include "services/common/shutdown.h"
 
 namespace msact::policy {
 namespace {
@@ -311,8 +310,8 @@ void PolicyService::Poll(int timeout_ms) {
   PublishStatusIfDue();
 }
 
-void PolicyService::Run() {
-  while (!ShutdownRequested()) Poll(100);
+void PolicyService::Run(const StopPredicate& should_stop) {
+  while (!StopRequested(should_stop)) Poll(100);
 }
 
 }  // namespace msact::policy

@@ -11,6 +11,7 @@
 #include "msact/sim_task_status_t.hpp"
 #include "services/common/clock.h"
 #include "services/common/lcm_node.h"
+#include "services/common/stop_predicate.h"
 #include "services/policy/runtime/inference_worker.h"
 #include "services/policy/runtime/observation_assembler.h"
 #include "services/policy/runtime/policy_backend.h"
@@ -58,8 +59,8 @@ class PolicyService {
 
   /// Waits up to timeout_ms for LCM traffic or a finished inference and handles both.
   void Poll(int timeout_ms);
-  /// Polls until ShutdownRequested().
-  void Run();
+  /// Polls until `should_stop` says stop.
+  void Run(const StopPredicate& should_stop);
 
   int64_t commands_published() const { return commands_published_; }
   int64_t ticks_without_command() const { return ticks_without_command_; }

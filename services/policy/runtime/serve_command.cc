@@ -60,7 +60,7 @@ int RunServeCommand(const ServeFlags& flags) {
   spdlog::info("serving {} ({}) on {}: cameras {} at {}x{}, listening on {}", flags.checkpoint,
                engine.variant(), engine.device(), cameras, engine.image_height_px(),
                engine.image_width_px(), node.url());
-  service.Run();
+  service.Run(ShutdownRequested);
   spdlog::info("stopped after {} inferences, {} commands", service.inferences(),
                service.commands_published());
   return 0;
