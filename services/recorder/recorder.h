@@ -94,6 +94,7 @@ class Recorder {
   /// Human-readable reason while start is pending (cameras missing), else empty.
   std::string PendingReason() const;
   int64_t tick_period_us() const { return config_.alignment.tick_period_us; }
+  const RecorderConfig& config() const { return config_; }
 
  private:
   EpisodeMetadata BaseMetadata() const;

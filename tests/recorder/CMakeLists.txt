@@ -1,11 +1,15 @@
 msact_add_test(NAME recorder_unit_test
   SOURCES
     dataset_tools_test.cc
+    live_commands_test.cc
     log_import_test.cc
     quality_report_test.cc
+    recorder_flags_test.cc
     recorder_service_test.cc
     recorder_test.cc
+    repair_command_test.cc
     repair_test.cc
+    replay_command_test.cc
     replay_test.cc
     terminal_session_test.cc
     tick_assembler_test.cc

@@ -5,8 +5,10 @@
 
 #include <filesystem>
 #include <lcm/lcm-cpp.hpp>
+#include <sstream>
 
 #include "services/common/episode_files.h"
+#include "services/recorder/app.h"
 #include "services/recorder/recorder_service.h"
 #include "tests/recorder/recorder_fixture.h"
 
@@ -77,6 +79,22 @@ class LogImportTest : public RecorderFixture {
 
   std::string log_path_;
 };
+
+// `msact-recorder import` (import_command.cc): one line per episode, then what the log held.
+TEST_F(LogImportTest, TheImportCommandPrintsEachEpisodeAndTheLogsContents) {
+  WriteLog(/*control=*/true, nullptr);
+  LogImportConfig config;
+  config.log_path = log_path_;
+  config.recorder = Config("imported");
+  std::ostringstream out;
+  EXPECT_EQ(RunImport(config, out), 0);
+  EXPECT_NE(out.str().find("episode 0 -> " + EpisodePath(Config("imported").out_dir, 0)),
+            std::string::npos)
+      << out.str();
+  EXPECT_NE(out.str().find("1 invalid; cameras top front; episodes from RECORDER_CONTROL"),
+            std::string::npos)
+      << out.str();
+}
 
 TEST_F(LogImportTest, ImportFollowsRecorderControlAndMatchesLiveRecording) {
   Recorder live(Config("live"));

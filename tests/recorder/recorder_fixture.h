@@ -4,11 +4,14 @@
 // into a Recorder tick by tick, as the service's LCM callbacks would.
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdint>
 #include <filesystem>
 #include <string>
 
+#include "services/common/episode_files.h"
 #include "services/recorder/recorder.h"
 #include "tests/common/test_support.h"
 #include "tests/recorder/test_traffic.h"
@@ -63,6 +66,28 @@ class RecorderFixture : public ::testing::Test {
   }
   void Feed(Recorder* recorder, int64_t first, int64_t last) {
     Feed(recorder, first, last, FeedOptions{});
+  }
+
+  /// A child process records `ticks` + 1 ticks (flushing every 5) and dies without closing, as
+  /// a SIGKILLed recorder does; returns the .partial file it leaves.
+  std::string CrashMidEpisode(ImageStorage storage, int ticks) {
+    const pid_t child = fork();
+    if (child == 0) {
+      RecorderConfig config = Config();
+      config.storage = storage;
+      config.flush_interval_ticks = 5;
+      Recorder recorder(config);
+      std::string error;
+      recorder.Start(EpisodeRequest{}, &error);
+      FeedOptions options;
+      options.front_jpeg = true;
+      Feed(&recorder, 0, ticks + 1, options);
+      _exit(0);
+    }
+    int status = 0;
+    waitpid(child, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status));
+    return EpisodePath(dir_.string(), 0) + ".partial";
   }
 
   static EpisodeRequest Ticks(int64_t num_ticks) {

@@ -18,30 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace test_traffic;
 
-class RepairTest : public RecorderFixture {
- protected:
-  // A child process records `ticks` ticks (flushing every 5) and dies without closing, as a
-  // SIGKILLed recorder does.
-  std::string CrashMidEpisode(ImageStorage storage, int ticks) {
-    const pid_t child = fork();
-    if (child == 0) {
-      RecorderConfig config = Config();
-      config.storage = storage;
-      config.flush_interval_ticks = 5;
-      Recorder recorder(config);
-      std::string error;
-      recorder.Start(EpisodeRequest{}, &error);
-      FeedOptions options;
-      options.front_jpeg = true;
-      Feed(&recorder, 0, ticks + 1, options);
-      _exit(0);
-    }
-    int status = 0;
-    waitpid(child, &status, 0);
-    EXPECT_TRUE(WIFEXITED(status));
-    return EpisodePath(dir_.string(), 0) + ".partial";
-  }
-};
+using RepairTest = RecorderFixture;
 
 TEST_F(RepairTest, PartialEpisodeBecomesAValidTruncatedEpisode) {
   for (ImageStorage storage : {ImageStorage::kRaw, ImageStorage::kJpeg}) {
