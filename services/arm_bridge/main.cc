@@ -6,6 +6,7 @@
 #include "services/arm_bridge/benchmark.h"
 #include "services/arm_control/gate_flags.h"
 #include "services/common/exit_codes.h"
+#include "services/common/flag_vocabulary.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 
@@ -52,9 +53,8 @@ void AddRunFlags(CLI::App* run, RunConfig* config, std::string* mode, std::strin
                 "reboot servos that latch a hardware error (e.g. gripper overload) and go on");
   run->add_option("--bus-retries", config->rig.bus.retries, "retries of a failed transaction")
       ->capture_default_str();
-  run->add_option("--bus-timeout-margin-us", config->rig.bus.timeout_margin_us,
-                  "added to a transaction's wire time before it times out [us]")
-      ->capture_default_str();
+  AddDurationOption(run, "--bus-timeout-margin", &config->rig.bus.timeout_margin_us,
+                    "added to a transaction's wire time before it times out");
   run->add_option("--fault-after-missed-reads", config->rig.arm.fault_after_missed_reads,
                   "consecutive failed reads before an arm faults and holds")
       ->capture_default_str();
@@ -106,8 +106,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("bench", "bus cycle, loop jitter, command latency")->fallthrough();
   bench->add_option("--cycles", bench_config.bus_cycles, "bus cycles per case")
       ->capture_default_str();
-  bench->add_option("--seconds", bench_config.loop_seconds, "length of the loop benchmark [s]")
-      ->capture_default_str();
+  AddDurationOption(bench, "--duration", &bench_config.loop_seconds,
+                    "length of the loop benchmark");
   bench->add_flag("!--no-wire-timing", bench_config.wire_timing, "emulator answers at once");
 
   if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/flag_vocabulary.h"
 #include "services/common/service_options.h"
 
 namespace msact::arm_control {
@@ -16,13 +17,11 @@ void AddGateFlags(CLI::App* app, CommandGateOptions* options, GateFlags* flags) 
                   "shared key (hex): accept only ALOHA_COMMAND with a valid HMAC-SHA256. Needed "
                   "when LCM reaches other hosts")
       ->check(CLI::ExistingFile);
-  app->add_option("--command-max-age-ms", options->filter.max_age_us,
-                  "commands older than this are stale (0: no check; hosts need synced clocks)")
-      ->transform(MillisecondsToMicroseconds());
-  app->add_option("--watchdog-ms", options->watchdog_us,
-                  "no valid command this long: hold (the arms have no brakes, so they hold, "
-                  "never go limp)")
-      ->transform(MillisecondsToMicroseconds());
+  AddDurationOption(app, "--command-max-age", &options->filter.max_age_us,
+                    "commands older than this are stale (0s: no check; hosts need synced clocks)");
+  AddDurationOption(app, "--watchdog", &options->watchdog_us,
+                    "no valid command this long: hold (the arms have no brakes, so they hold, "
+                    "never go limp)");
   app->add_option("--hold", flags->hold, "what a hold keeps: last_goal or current_position")
       ->capture_default_str();
   app->add_option("--max-step-rad", options->limits.max_step_rad,

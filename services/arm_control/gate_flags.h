@@ -18,7 +18,7 @@ struct GateFlags {
 };
 
 /// Adds the gate's flags, the same in every arm side (msact-arm-bridge run, msact-sim run/eval):
-/// --command-source, --auth-key-file, --command-max-age-ms, --watchdog-ms, --hold,
+/// --command-source, --auth-key-file, --command-max-age, --watchdog, --hold,
 /// --max-step-rad, --max-step-gripper, --startup-tolerance-rad, --startup-ramp-rad.
 /// Numbers go straight into `options`; `flags` starts from `options`' sources.
 void AddGateFlags(CLI::App* app, CommandGateOptions* options, GateFlags* flags);

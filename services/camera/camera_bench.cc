@@ -207,7 +207,7 @@ int RunOne(const BenchOptions& options, OutputEncoding encoding, const std::stri
 
 int RunBench(const BenchOptions& options, std::ostream& out) {
   if (options.num_cameras < 1 || options.num_cameras > 4 || !(options.duration_s > 0)) {
-    out << "bench: --cameras must be 1..4 and --duration-s positive\n";
+    out << "bench: --cameras must be 1..4 and --duration positive\n";
     return 1;
   }
   const std::string url = !options.lcm_url.empty()

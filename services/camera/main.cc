@@ -19,6 +19,8 @@
 #include "services/camera/camera_service.h"
 #include "services/camera/camera_source.h"
 #include "services/common/exit_codes.h"
+#include "services/common/flag_vocabulary.h"
+#include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
@@ -59,8 +61,7 @@ struct RunFlags {
   double rate_hz = aloha::kControlRateHz;
   std::string encoding = "jpeg";
   int jpeg_quality = 90;
-  int width_px = 640;
-  int height_px = 480;
+  std::string image = "480x640";  ///< HxW of --camera cameras
   double frame_rate_hz = 0;
   int realtime_priority = 0;
 };
@@ -79,9 +80,8 @@ CLI::App* AddRunCommand(CLI::App& app, RunFlags* flags) {
       ->capture_default_str();
   cmd->add_option("--jpeg-quality", flags->jpeg_quality, "1..100, for frames we encode")
       ->capture_default_str();
-  cmd->add_option("--width-px", flags->width_px, "frame width of --camera cameras [px]")
-      ->capture_default_str();
-  cmd->add_option("--height-px", flags->height_px, "frame height of --camera cameras [px]")
+  cmd->add_option("--image", flags->image, "frame size HxW of --camera cameras [px]")
+      ->check(ImageSizeCheck())
       ->capture_default_str();
   cmd->add_option("--frame-rate-hz", flags->frame_rate_hz,
                   "device frame rate of --camera cameras [Hz] (default: --rate-hz)");
@@ -102,8 +102,7 @@ CameraServiceConfig BuildConfig(const RunFlags& flags, const CLI::App& cmd) {
   }
   for (const std::string& spec : flags.camera_specs) {
     CameraConfig camera = ParseCameraSpec(spec);
-    camera.width_px = flags.width_px;
-    camera.height_px = flags.height_px;
+    ParseImageSize(flags.image, &camera.height_px, &camera.width_px);
     camera.frame_rate_hz = flags.frame_rate_hz > 0 ? flags.frame_rate_hz : config.rate_hz;
     config.cameras.push_back(camera);
   }
@@ -129,6 +128,7 @@ int RunService(const CommonOptions& common, const RunFlags& flags,
 struct BenchFlags {
   BenchOptions options;
   std::vector<std::string> encodings = {"jpeg", "rgb8"};
+  std::string image = "480x640";  ///< HxW
   int realtime_priority = 0;
 };
 
@@ -140,10 +140,11 @@ CLI::App* AddBenchCommand(CLI::App& app, BenchFlags* flags) {
   BenchOptions& o = flags->options;
   cmd->add_option("--cameras", o.num_cameras, "pattern cameras, 1..4")->capture_default_str();
   cmd->add_option("--rate-hz", o.rate_hz, "publish and frame rate [Hz]")->capture_default_str();
-  cmd->add_option("--width-px", o.width_px, "[px]")->capture_default_str();
-  cmd->add_option("--height-px", o.height_px, "[px]")->capture_default_str();
+  cmd->add_option("--image", flags->image, "frame size HxW [px]")
+      ->check(ImageSizeCheck())
+      ->capture_default_str();
   cmd->add_option("--jpeg-quality", o.jpeg_quality, "1..100")->capture_default_str();
-  cmd->add_option("--duration-s", o.duration_s, "per encoding [s]")->capture_default_str();
+  AddDurationOption(cmd, "--duration", &o.duration_s, "per encoding");
   cmd->add_option("--encodings", flags->encodings, "which runs: jpeg, rgb8 or both")
       ->delimiter(',');
   AddRealtimeOption(cmd, &flags->realtime_priority);
@@ -168,6 +169,7 @@ int DoMain(int argc, char** argv) {
     if (run_cmd->parsed()) return RunService(common, run, BuildConfig(run, *run_cmd));
     // Otherwise bench (require_subcommand(1)).
     bench.options.lcm_url = common.lcm_url;
+    ParseImageSize(bench.image, &bench.options.height_px, &bench.options.width_px);
     bench.options.encodings.clear();
     for (const std::string& encoding : bench.encodings) {
       bench.options.encodings.push_back(ParseEncoding(encoding));

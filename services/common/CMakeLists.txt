@@ -25,6 +25,7 @@ add_library(msact_common
   episode_hdf5.cc
   episode_reader.cc
   episode_writer.cc
+  flag_vocabulary.cc
   heartbeat_state.cc
   image.cc
   image_codec.cc

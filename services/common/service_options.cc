@@ -2,8 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <charconv>
-
 #include "services/common/exit_codes.h"
 
 namespace msact {
@@ -24,23 +22,6 @@ void AddCommonOptions(CLI::App* app, CommonOptions* options) {
 RobotConfig LoadRobotConfig(const CommonOptions& options) {
   return options.robot_config.empty() ? RobotConfig::OriginalAloha()
                                       : RobotConfig::LoadFile(options.robot_config);
-}
-
-CLI::Validator MillisecondsToMicroseconds() {
-  return CLI::Validator(
-      [](std::string& value) -> std::string {
-        constexpr long long kMaxMs = 3'600'000;
-        long long ms = -1;
-        const char* end = value.data() + value.size();
-        const auto [stop, error] = std::from_chars(value.data(), end, ms);
-        if (error != std::errc() || stop != end || ms < 0 || ms > kMaxMs) {
-          return "'" + value + "' is not a whole number of milliseconds in [0, " +
-                 std::to_string(kMaxMs) + "]";
-        }
-        value = std::to_string(ms * 1000);
-        return std::string();
-      },
-      "MS");
 }
 
 int RunMain(const std::string& service_name, const std::function<int()>& body) {

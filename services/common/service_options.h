@@ -20,11 +20,6 @@ struct CommonOptions {
 /// flag names, read by CLI11; flags on the command line win).
 void AddCommonOptions(CLI::App* app, CommonOptions* options);
 
-/// A CLI11 transform for a "--<name>-ms" flag whose field is in microseconds: "100" becomes
-/// "100000". Anything but a whole number of milliseconds in [0, 1 h] is a flag error naming the
-/// value (std::stoll in a transform threw past CLI11 and aborted the process).
-CLI::Validator MillisecondsToMicroseconds();
-
 /// The robot configuration the options name. @throws ConfigError.
 RobotConfig LoadRobotConfig(const CommonOptions& options);
 

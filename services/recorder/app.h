@@ -29,8 +29,8 @@ struct RecorderFlags {
   bool sim = false;
   std::string task;
   int flush_ticks = 50;
-  double max_frame_age_ms = 40;
-  double frame_lead_ms = 10;
+  int64_t max_frame_age_us = 40'000;
+  int64_t frame_lead_us = 10'000;
 };
 
 /// The Recorder's configuration from the flags: 50 Hz ticks of ALOHA's 14 joints, the frame

@@ -7,6 +7,8 @@
 #include <iostream>
 
 #include "services/common/exit_codes.h"
+#include "services/common/flag_vocabulary.h"
+#include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/robot_spec.h"
 #include "services/common/service_options.h"
@@ -18,8 +20,6 @@ namespace {
 
 constexpr const char* kServiceName = "msact-recorder";
 
-const std::map<std::string, double> kSecondUnits = {{"ms", 1e-3}, {"s", 1}, {"min", 60}};
-
 void AddRecorderFlags(CLI::App* app, RecorderFlags* flags) {
   app->add_option("--out", flags->out_dir, "directory of episode_<N>.hdf5 files")->required();
   app->add_option("--cameras", flags->cameras, "camera names (channels CAMERA_<NAME>)")
@@ -27,7 +27,8 @@ void AddRecorderFlags(CLI::App* app, RecorderFlags* flags) {
       ->capture_default_str();
   app->add_option("--image", flags->image,
                   "frame size HxW of every camera; other sizes are rejected (default: the size "
-                  "of the episodes already in --out, else 480x640)");
+                  "of the episodes already in --out, else 480x640)")
+      ->check(ImageSizeCheck());
   app->add_option("--storage", flags->storage, "raw (ACT's layout) or jpeg (ALOHA's compress)")
       ->check(CLI::IsMember({"raw", "jpeg"}))
       ->capture_default_str();
@@ -46,12 +47,10 @@ void AddRecorderFlags(CLI::App* app, RecorderFlags* flags) {
                   "flush to disk every N ticks: a crash loses at most this many")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app->add_option("--max-frame-age-ms", flags->max_frame_age_ms,
-                  "a frame captured longer than this before the state counts as dropped")
-      ->capture_default_str();
-  app->add_option("--frame-lead-ms", flags->frame_lead_ms,
-                  "a frame captured up to this long after the state still belongs to its tick")
-      ->capture_default_str();
+  AddDurationOption(app, "--max-frame-age", &flags->max_frame_age_us,
+                    "a frame captured longer than this before the state counts as dropped");
+  AddDurationOption(app, "--frame-lead", &flags->frame_lead_us,
+                    "a frame captured up to this long after the state still belongs to its tick");
 }
 
 }  // namespace
@@ -82,23 +81,17 @@ int main(int argc, char** argv) {
   record->add_option("--episodes", session.num_episodes, "episodes to keep")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  record->add_option("--duration", duration_s, "episode length, e.g. 20s, 1.5min")
-      ->transform(CLI::AsNumberWithUnit(kSecondUnits))
-      ->capture_default_str();
-  record->add_option("--countdown", session.countdown_s, "pause before each episode, e.g. 3s")
-      ->transform(CLI::AsNumberWithUnit(kSecondUnits))
-      ->capture_default_str();
+  AddDurationOption(record, "--duration", &duration_s, "episode length");
+  AddDurationOption(record, "--countdown", &session.countdown_s, "pause before each episode");
 
   CLI::App* import = app.add_subcommand("import", "build episodes from an lcm-logger log");
   AddRecorderFlags(import, &flags);
   std::string log_path;
   double import_duration_s = 0;
   import->add_option("log", log_path, "lcm-logger file")->required()->check(CLI::ExistingFile);
-  import
-      ->add_option("--duration", import_duration_s,
-                   "without RECORDER_CONTROL in the log: split it into episodes this long "
-                   "(default: one episode of the whole log)")
-      ->transform(CLI::AsNumberWithUnit(kSecondUnits));
+  AddDurationOption(import, "--duration", &import_duration_s,
+                    "without RECORDER_CONTROL in the log: split it into episodes this long "
+                    "(0s: one episode of the whole log)");
 
   CLI::App* replay = app.add_subcommand("replay", "publish an episode back on LCM");
   ReplayConfig replay_config;
@@ -125,12 +118,12 @@ int main(int argc, char** argv) {
   double bench_seconds = 30;
   std::string bench_case = "all";
   bench->add_option("--out", bench_config.out_dir, "scratch directory")->required();
-  bench->add_option("--duration", bench_seconds, "episode length, e.g. 60s")
-      ->transform(CLI::AsNumberWithUnit(kSecondUnits))
-      ->capture_default_str();
+  AddDurationOption(bench, "--duration", &bench_seconds, "episode length");
   bench->add_option("--cameras", bench_config.num_cameras)->capture_default_str();
-  bench->add_option("--width", bench_config.width)->capture_default_str();
-  bench->add_option("--height", bench_config.height)->capture_default_str();
+  std::string bench_image = "480x640";
+  bench->add_option("--image", bench_image, "frame size HxW [px]")
+      ->check(ImageSizeCheck())
+      ->capture_default_str();
   bench
       ->add_option("--case", bench_case,
                    "raw, jpeg (raw in, JPEG stored), mjpeg (JPEG in, re-encoded in ALOHA's "
@@ -170,6 +163,7 @@ int main(int argc, char** argv) {
     }
     if (*repair) return RunRepair(repair_options, std::cout);
     bench_config.ticks = DurationTicks(bench_seconds, aloha::kControlPeriodUs);
+    ParseImageSize(bench_image, &bench_config.height, &bench_config.width);
     return RunBench(bench_config, bench_case, &DefaultClock(), std::cout);
   });
 }

@@ -23,8 +23,8 @@ RecorderConfig MakeRecorderConfig(const RecorderFlags& flags, const std::string&
                config.alignment.image_width_px);
   config.alignment.num_joints = aloha::kNumJoints;
   config.alignment.tick_period_us = aloha::kControlPeriodUs;
-  config.alignment.max_frame_age_us = static_cast<int64_t>(flags.max_frame_age_ms * 1000);
-  config.alignment.frame_lead_tolerance_us = static_cast<int64_t>(flags.frame_lead_ms * 1000);
+  config.alignment.max_frame_age_us = flags.max_frame_age_us;
+  config.alignment.frame_lead_tolerance_us = flags.frame_lead_us;
   config.storage = flags.storage == "jpeg" ? ImageStorage::kJpeg : ImageStorage::kRaw;
   config.jpeg_quality = flags.jpeg_quality;
   config.jpeg_colour = flags.jpeg_colour == "aloha" ? JpegColour::kAloha : JpegColour::kStandard;

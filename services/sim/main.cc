@@ -12,6 +12,7 @@
 #include "services/arm_control/gate_flags.h"
 #include "services/common/build_info.h"
 #include "services/common/exit_codes.h"
+#include "services/common/flag_vocabulary.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -37,7 +38,7 @@ struct Flags {
   bool jpeg = false;
   std::string mode = "realtime";
   std::string eval_mode = "lockstep";
-  int64_t lockstep_timeout_ms = 2000;
+  int64_t lockstep_timeout_us = 2'000'000;
   uint64_t seed = 0;
   arm_control::CommandGateOptions gate = SimGateDefaults();
   arm_control::GateFlags gate_flags;
@@ -71,7 +72,7 @@ SimServiceConfig ServiceConfig(const Flags& f) {
   c.msaa_samples = f.msaa_samples;
   c.jpeg = f.jpeg;
   c.mode = ParseStepMode(f.mode);
-  c.lockstep_timeout_us = f.lockstep_timeout_ms * 1000;
+  c.lockstep_timeout_us = f.lockstep_timeout_us;
   c.seed = f.seed;
   c.gate = f.gate;
   arm_control::ApplyGateFlags(f.gate_flags, &c.gate);
@@ -195,7 +196,9 @@ int main(int argc, char** argv) {
     cmd->add_option("--cameras", f.cameras, "cameras to render: top front left_wrist right_wrist")
         ->delimiter(',')
         ->capture_default_str();
-    cmd->add_option("--image", f.image, "image size HEIGHTxWIDTH")->capture_default_str();
+    cmd->add_option("--image", f.image, "image size HEIGHTxWIDTH")
+        ->check(msact::ImageSizeCheck())
+        ->capture_default_str();
     cmd->add_option("--msaa", f.msaa_samples,
                     "anti-aliasing samples per pixel (default: the scene's; 0 renders ACT's "
                     "scene about 2.5x faster on a CPU)")
@@ -216,9 +219,8 @@ int main(int argc, char** argv) {
                   "MJCF file to run instead of the built-in scene "
                   "(e.g. ACT's bimanual_viperx_transfer_cube.xml)");
   run->add_option("--mode", f.mode, "realtime, lockstep or fast")->capture_default_str();
-  run->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms,
-                  "lockstep: hold after waiting this long for the answer")
-      ->capture_default_str();
+  msact::AddDurationOption(run, "--lockstep-timeout", &f.lockstep_timeout_us,
+                           "lockstep: hold after waiting this long for the answer");
   msact::arm_control::AddGateFlags(run, &f.gate, &f.gate_flags);
   CLI::App* record = app.add_subcommand("record-scripted", "write scripted ACT-format episodes");
   scene_flags(record);
@@ -244,8 +246,10 @@ int main(int argc, char** argv) {
                    "object and gripper pixels in the first camera, the policy's points and "
                    "modality attention, and frames where stages are reached "
                    "(<dir>/episode_<seed>/trace.json)");
-  eval->add_option("--wait-for-policy-s", f.wait_for_policy_s)->capture_default_str();
-  eval->add_option("--lockstep-timeout-ms", f.lockstep_timeout_ms)->capture_default_str();
+  msact::AddDurationOption(eval, "--wait-for-policy", &f.wait_for_policy_s,
+                           "give up when no policy answers within this");
+  msact::AddDurationOption(eval, "--lockstep-timeout", &f.lockstep_timeout_us,
+                           "lockstep: hold after waiting this long for the answer");
   msact::arm_control::AddGateFlags(eval, &f.gate, &f.gate_flags);
   CLI::App* teleop =
       app.add_subcommand("scripted-teleop", "act as a teleoperator: scripted commands over LCM");
@@ -266,7 +270,9 @@ int main(int argc, char** argv) {
   bench->add_option("--cameras", f.cameras, "cameras rendered each tick")
       ->delimiter(',')
       ->capture_default_str();
-  bench->add_option("--image", f.image, "image size HEIGHTxWIDTH")->capture_default_str();
+  bench->add_option("--image", f.image, "image size HEIGHTxWIDTH")
+      ->check(msact::ImageSizeCheck())
+      ->capture_default_str();
   bench->add_option("--msaa", f.msaa_samples, "anti-aliasing samples (default: each scene's)")
       ->check(CLI::Range(0, 16));
   if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;

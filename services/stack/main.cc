@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "services/common/exit_codes.h"
+#include "services/common/flag_vocabulary.h"
 #include "services/common/logging.h"
 #include "services/common/service_options.h"
 #include "services/stack/app.h"
@@ -75,20 +76,20 @@ int main(int argc, char** argv) {
   AddTarget(up_cmd, &up.target);
   up_cmd->add_flag("--detach", up.detach, "return once started; a daemon supervises");
   up_cmd->add_flag("--dry-run", up.dry_run, "print what would start");
-  up_cmd->add_option("--timeout-s", up.heartbeat_timeout_s,
-                     "report services without a heartbeat this long after their start "
-                     "(default: the stack's heartbeat_timeout_s)");
+  msact::AddDurationOption(up_cmd, "--timeout", &up.heartbeat_timeout_s,
+                           "report services without a heartbeat this long after their start "
+                           "(0s: the stack's heartbeat_timeout_s)");
   DownOptions down;
   CLI::App* down_cmd = app.add_subcommand("down", "stop the stack: SIGTERM, then SIGKILL");
   AddTarget(down_cmd, &down.target, Roles::kNone);
-  down_cmd->add_option("--timeout-s", down.timeout_s,
-                       "wait this long for the supervisor (default: the stack's stop timeouts)");
+  msact::AddDurationOption(down_cmd, "--timeout", &down.timeout_s,
+                           "wait this long for the supervisor (0s: the stack's stop timeouts)");
   StatusOptions status;
   CLI::App* status_cmd = app.add_subcommand("status", "heartbeat state and counters, live");
   AddTarget(status_cmd, &status.target, Roles::kOnRequest);
   status_cmd->add_flag("--once", status.once, "print once; exit 1 unless every service is healthy");
-  status_cmd->add_option("--wait-s", status.wait_s, "--once: listen this long for heartbeats")
-      ->capture_default_str();
+  msact::AddDurationOption(status_cmd, "--wait", &status.wait_s,
+                           "--once: listen this long for heartbeats");
   LogsOptions logs;
   CLI::App* logs_cmd = app.add_subcommand("logs", "print (or follow) the stack's log files");
   AddTarget(logs_cmd, &logs.target);
@@ -107,10 +108,9 @@ int main(int argc, char** argv) {
       app.add_subcommand("net-check", "check that multicast reaches the other host and back");
   net_cmd->add_option("--lcm-url", net.lcm_url, "default: $LCM_DEFAULT_URL, else ttl=1");
   net_cmd->add_flag("--listen", net.listen, "answer the other host's probes");
-  net_cmd
-      ->add_option("--timeout-s", net.timeout_s,
-                   "wait this long for an answer (--listen: run this long; 0: until Ctrl-C)")
-      ->capture_default_str();
+  msact::AddDurationOption(
+      net_cmd, "--timeout", &net.timeout_s,
+      "wait this long for an answer (--listen: run this long; 0s: until Ctrl-C)");
   net_cmd->add_option("--probes", net.probes, "probes per size")->capture_default_str();
   app.add_subcommand("list", "the stacks in the stacks directory");
   if (const auto status = msact::ParseFlags(&app, argc, argv)) return *status;

@@ -20,7 +20,7 @@ namespace msact::arm_bridge {
 namespace {
 
 // On a loaded test machine the emulator and the pty's kernel worker may wait for a CPU.
-const char* const kPatientBus[] = {"--bus-timeout-margin-us", "50000", "--bus-retries", "3"};
+const char* const kPatientBus[] = {"--bus-timeout-margin", "50ms", "--bus-retries", "3"};
 
 constexpr int kLeftWaist = aloha::JointIndex(aloha::Side::kLeft, aloha::ArmJoint::kWaist);
 
@@ -169,14 +169,14 @@ TEST_F(BridgeProcessTest, AMissingAdapterFailsWithOneClearLine) {
   EXPECT_EQ(WaitExit(bridge, 10.0), 1);
 }
 
-// #15.7: a malformed duration flag is a clear error and exit code, not std::terminate.
+// #15.7: a malformed duration flag is a flag error (exit 2), not std::terminate; a bare number
+// is one too, so that a watchdog cannot be set in the wrong unit.
 TEST_F(BridgeProcessTest, AMalformedWatchdogFlagIsAFlagErrorNotAnAbort) {
-  for (const char* value : {"abc", "12x", "-5", "99999999999999999999"}) {
+  for (const char* value : {"abc", "12x", "-5ms", "60", "99999999999999999999s"}) {
     const pid_t bridge = Spawn({MSACT_ARM_BRIDGE, "--lcm-url", "memq://", "run", "--bus",
-                                "emulated", "--watchdog-ms", value});
+                                "emulated", "--watchdog", value});
     ASSERT_GT(bridge, 0);
-    const int status = WaitExit(bridge, 10.0);
-    EXPECT_GT(status, 0) << value << ": killed by a signal or accepted";
+    EXPECT_EQ(WaitExit(bridge, 10.0), 2) << value;
   }
 }
 

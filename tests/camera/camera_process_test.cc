@@ -133,8 +133,8 @@ TEST_F(CameraProcessTest, PatternAndFileCamerasArriveDecodableGaplessAndCaptureS
   const pid_t camera =
       Spawn({MSACT_CAMERA_EXE, "run", "--lcm-url", url, "--camera", "top=pattern", "--camera",
              "front=file:" + video, "--rate-hz", std::to_string(kRateHz), "--frame-rate-hz",
-             std::to_string(kFrameRateHz), "--width-px", std::to_string(kWidth), "--height-px",
-             std::to_string(kHeight)},
+             std::to_string(kFrameRateHz), "--image",
+             std::to_string(kHeight) + "x" + std::to_string(kWidth)},
             log);
   ASSERT_GT(camera, 0);
   const int64_t deadline = dut.clock().MonotonicNs() + 30'000'000'000LL;

@@ -3,6 +3,7 @@ msact_add_test(NAME common_unit_test
     image_codec_test.cc
     image_size_test.cc
     episode_io_test.cc
+    flag_vocabulary_test.cc
     lcm_messages_test.cc
     lcm_node_test.cc
     message_validation_test.cc

@@ -15,8 +15,8 @@ TEST_F(RecorderFlagsTest, TheFlagsBecomeTheRecorderConfigInItsUnits) {
   flags.image = "48x64";
   flags.storage = "jpeg";
   flags.jpeg_colour = "standard";
-  flags.max_frame_age_ms = 25;
-  flags.frame_lead_ms = 2.5;
+  flags.max_frame_age_us = 25'000;
+  flags.frame_lead_us = 2'500;
   flags.flush_ticks = 7;
   const RecorderConfig config = MakeRecorderConfig(flags, "{}", "live");
   EXPECT_EQ(config.alignment.image_height_px, 48);

@@ -200,7 +200,7 @@ TEST_F(RecorderIntegrationTest, RecordsEpisodesFromLiveTrafficAndResumesAfterThe
 
   // A second session resumes at episode 2, this time storing JPEG (ALOHA's compress).
   recorder = Spawn(Recorder("record", out,
-                            {"--episodes", "1", "--duration", "0.5s", "--countdown", "0",
+                            {"--episodes", "1", "--duration", "0.5s", "--countdown", "0s",
                              "--storage", "jpeg", "--jpeg-colour", "standard"}),
                    {log});
   ASSERT_EQ(Wait(recorder, 30), 0) << ReadFile(log);
@@ -280,7 +280,7 @@ TEST_F(RecorderIntegrationTest, KilledAtRandomPointsLosesNothingFinishedAndEvery
     SCOPED_TRACE("kill " + std::to_string(kill_index) + " after " + std::to_string(delay) + " ms");
     const pid_t recorder = Spawn(Recorder(
         "record", out,
-        {"--episodes", "3", "--duration", "1s", "--countdown", "0", "--flush-ticks", "10"}));
+        {"--episodes", "3", "--duration", "1s", "--countdown", "0s", "--flush-ticks", "10"}));
     children_.push_back(recorder);
     std::this_thread::sleep_for(std::chrono::milliseconds(delay));
     Stop(recorder, SIGKILL);
@@ -322,7 +322,7 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   const pid_t publisher = StartPublisher();
   const std::string log = (dir_ / "recorder.log").string();
   ASSERT_EQ(Wait(Spawn(Recorder("record", out,
-                                {"--episodes", "1", "--duration", "1s", "--countdown", "0",
+                                {"--episodes", "1", "--duration", "1s", "--countdown", "0s",
                                  "--flush-ticks", "5"}),
                        {log}),
                  30),
@@ -333,8 +333,8 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   if (!mounted) limited.max_file_bytes = first_size / 2;
   // 4 s of episode: far more than is left on the tmpfs, or than the size limit allows.
   const int status = Wait(Spawn(Recorder("record", out,
-                                         {"--episodes", "1", "--duration", "4s", "--countdown", "0",
-                                          "--flush-ticks", "5"}),
+                                         {"--episodes", "1", "--duration", "4s", "--countdown",
+                                          "0s", "--flush-ticks", "5"}),
                                 limited),
                           30);
   const std::string text = ReadFile(log);
@@ -363,7 +363,7 @@ TEST_F(RecorderIntegrationTest, WriteFailureMidEpisodeIsAClearErrorAndDamagesNot
   // A new episode on the full disk fails at once and leaves no empty .partial behind.
   const pid_t publisher_again = StartPublisher();
   EXPECT_EQ(Wait(Spawn(Recorder("record", out,
-                                {"--episodes", "1", "--duration", "1s", "--countdown", "0",
+                                {"--episodes", "1", "--duration", "1s", "--countdown", "0s",
                                  "--flush-ticks", "5"}),
                        {log}),
                  30),
@@ -380,7 +380,7 @@ TEST_F(RecorderIntegrationTest, DroppedAndLateFramesAreCountedExactly) {
   const std::string log = (dir_ / "recorder.log").string();
   // The recorder first, so that the recording starts at the publisher's first ticks.
   const pid_t recorder = Spawn(
-      Recorder("record", out, {"--episodes", "1", "--duration", "3s", "--countdown", "0"}), {log});
+      Recorder("record", out, {"--episodes", "1", "--duration", "3s", "--countdown", "0s"}), {log});
   children_.push_back(recorder);
   {
     LcmNode node(url_, "recorder-integration-test");

@@ -38,8 +38,8 @@ class SimServiceTest : public ::testing::Test {
                                           });
     sim_pid_ =
         testing::SpawnProcess({MSACT_SIM_BINARY, "run", "--lcm-url", url_, "--mode", "lockstep",
-                               "--cameras", "top", "--image", "48x64", "--lockstep-timeout-ms",
-                               std::to_string(kLockstepTimeoutMs), "--log-level", "warn"});
+                               "--cameras", "top", "--image", "48x64", "--lockstep-timeout",
+                               std::to_string(kLockstepTimeoutMs) + "ms", "--log-level", "warn"});
     ASSERT_GT(sim_pid_, 0);
   }
 

@@ -156,7 +156,7 @@ command = "msact-sim run --mode realtime --cameras top --image 48x64"
   EXPECT_TRUE(Contains(output_, "sim: running without its supervisor")) << output_;
   EXPECT_TRUE(ProcessGone(sim));
   EXPECT_TRUE(GroupGone(sim));
-  EXPECT_EQ(Stack(with({"status", stack, "--once", "--wait-s", "1.5"})), 1) << output_;
+  EXPECT_EQ(Stack(with({"status", stack, "--once", "--wait", "1.5s"})), 1) << output_;
   EXPECT_TRUE(Contains(output_, "not running")) << output_;
   EXPECT_EQ(Stack(with({"down", stack})), 0) << output_;
   EXPECT_TRUE(Contains(output_, "mini is not up on this host")) << output_;

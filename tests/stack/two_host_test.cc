@@ -196,24 +196,24 @@ class TwoHostTest : public ::testing::Test {
 TEST_F(TwoHostTest, MulticastCheckPassesAndFailsWhileTheLinkIsDown) {
   const std::string setup_network = std::string(MSACT_SOURCE_DIR) + "/deploy/setup-network";
   const pid_t listener = SpawnProcess(TwoHosts::In(
-      hosts_->gpu_host(), {setup_network, "--listen", "--lcm-url", url_, "--timeout-s", "120"}));
+      hosts_->gpu_host(), {setup_network, "--listen", "--lcm-url", url_, "--timeout", "120s"}));
   ASSERT_GT(listener, 0);
   const auto check = [&](const std::string& timeout_s) {
     return RunCaptured(TwoHosts::In(hosts_->control_pc(), {setup_network, "--check", "--lcm-url",
-                                                           url_, "--timeout-s", timeout_s}),
+                                                           url_, "--timeout", timeout_s}),
                        temp_ / "check.txt", &output_);
   };
-  EXPECT_EQ(check("20"), 0) << output_;
+  EXPECT_EQ(check("20s"), 0) << output_;
   EXPECT_TRUE(Contains(output_, "PASS")) << output_;
   EXPECT_TRUE(Contains(output_, "raw 480x640 RGB frame (900 KiB): 20/20 answered")) << output_;
 
   hosts_->SetLink(false);
-  EXPECT_EQ(check("3"), 1) << output_;
+  EXPECT_EQ(check("3s"), 1) << output_;
   EXPECT_TRUE(Contains(output_, "FAIL")) << output_;
   EXPECT_TRUE(Contains(output_, "answered by: nobody")) << output_;
 
   hosts_->SetLink(true);
-  EXPECT_EQ(check("20"), 0) << output_;
+  EXPECT_EQ(check("20s"), 0) << output_;
   kill(listener, SIGTERM);
   EXPECT_EQ(WaitProcess(listener), 0);
 }
@@ -312,8 +312,8 @@ TEST_F(TwoHostTest, EvalEpisodeAcrossHostsThenTheSimHoldsWhileTheLinkIsDownAndRe
                                                             "48x64",
                                                             "--json",
                                                             eval_json,
-                                                            "--wait-for-policy-s",
-                                                            "90",
+                                                            "--wait-for-policy",
+                                                            "90s",
                                                             "--log-level",
                                                             "warn"}),
                         temp_ / "eval.txt", &output_),

@@ -10,6 +10,7 @@
 
 #include "msact/arm_command_t.hpp"
 #include "services/common/channels.h"
+#include "services/common/flag_vocabulary.h"
 #include "services/common/image_codec.h"
 #include "services/common/image_size.h"
 #include "services/common/lcm_node.h"
@@ -37,9 +38,8 @@ CLI::App* AddServeCommand(CLI::App& app, ServeFlags* flags) {
   cmd->add_option("--answer", flags->answer,
                   "auto (wait in the sim's lockstep, else immediate) | wait | immediate")
       ->capture_default_str();
-  cmd->add_option("--max-frame-age-ms", flags->max_frame_age_ms,
-                  "use a frame only if captured within this of the state; older: no command")
-      ->capture_default_str();
+  AddDurationOption(cmd, "--max-frame-age", &flags->max_frame_age_us,
+                    "use a frame only if captured within this of the state; older: no command");
   cmd->add_option("--ensemble-k", flags->ensemble_k, "temporal ensembling weight rate")
       ->capture_default_str();
   return cmd;
@@ -52,7 +52,7 @@ int RunServeCommand(const ServeFlags& flags) {
   LcmNode node(ResolveLcmUrl(flags.common.lcm_url), "msact-policy");
   PolicyServiceConfig config;
   config.answer = ParseAnswerMode(flags.answer);
-  config.max_frame_age_us = static_cast<int64_t>(flags.max_frame_age_ms * 1000);
+  config.max_frame_age_us = flags.max_frame_age_us;
   config.ensemble_k = flags.ensemble_k;
   PolicyService service(config, &engine, &node, &DefaultClock());
   std::string cameras;
@@ -73,8 +73,7 @@ CLI::App* AddVizCommand(CLI::App& app, VizFlags* flags) {
   cmd->add_option("--camera", flags->camera)->capture_default_str();
   cmd->add_option("--out", flags->out_dir, "output directory")->capture_default_str();
   cmd->add_option("--frames", flags->frames, "stop after this many images")->capture_default_str();
-  cmd->add_option("--timeout-s", flags->timeout_s, "give up after this long")
-      ->capture_default_str();
+  AddDurationOption(cmd, "--timeout", &flags->timeout_s, "give up after this long");
   return cmd;
 }
 
@@ -95,7 +94,8 @@ CLI::App* AddEndToEndBenchCommand(CLI::App& app, EndToEndBenchFlags* flags) {
       "bench-e2e", "Time the service end to end (input arrival -> command), by stage");
   cmd->add_option("--variant", flags->variant, "act | sa | msact (ACT is timed too)");
   cmd->add_option("--cameras", flags->cameras, "1..4 cameras, JPEG 480x640 frames");
-  cmd->add_option("--image", flags->image, "camera and model resolution HxW");
+  cmd->add_option("--image", flags->image, "camera and model resolution HxW")
+      ->check(ImageSizeCheck());
   cmd->add_option("--device", flags->device)->capture_default_str();
   cmd->add_option("--threads", flags->threads)->capture_default_str();
   cmd->add_option("--precision", flags->precision, "fp32 | bf16 | fp16 (CUDA)")

@@ -16,7 +16,7 @@ struct ServeFlags {
   int threads = 2;
   std::string precision = "fp32";  ///< autocast of the forward pass (fp32 | bf16 | fp16)
   std::string answer = "auto";
-  double max_frame_age_ms = 100;
+  int64_t max_frame_age_us = 100'000;
   double ensemble_k = 0.01;
 };
 CLI::App* AddServeCommand(CLI::App& app, ServeFlags* flags);

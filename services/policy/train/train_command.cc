@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "services/common/flag_vocabulary.h"
 #include "services/common/image_size.h"
 #include "services/common/logging.h"
 
@@ -35,7 +36,8 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   cmd->add_option("--attention-cameras", flags->attention_cameras,
                   "cameras with an attention module (default: top and front where present)");
   cmd->add_option("--image", flags->image,
-                  "resize frames to HxW [px] (default: as stored; smaller for CPU machines)");
+                  "resize frames to HxW [px] (default: as stored; smaller for CPU machines)")
+      ->check(ImageSizeCheck());
   cmd->add_option("--model-config", flags->model_config_json,
                   "ModelConfig JSON file (e.g. a checkpoint's config.json \"model\") as the base");
   cmd->add_option("--chunk-size", flags->chunk_size, "K, predicted steps (over --model-config)");

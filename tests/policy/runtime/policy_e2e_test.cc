@@ -71,8 +71,8 @@ class PolicyEndToEndTest : public ::testing::Test {
                                      "48x64",
                                      "--json",
                                      report_path.string(),
-                                     "--wait-for-policy-s",
-                                     "60",
+                                     "--wait-for-policy",
+                                     "60s",
                                      "--log-level",
                                      "warn"});
     EXPECT_GT(eval, 0);
