@@ -10,6 +10,7 @@ add_library(msact_arm_bridge
   serial_baud.cc
   dynamixel_bus.cc
   emulated_servo.cc
+  emulated_servo_chain.cc
   emulated_bus.cc
   arm_config.cc
   dynamixel_arm.cc
@@ -17,6 +18,8 @@ add_library(msact_arm_bridge
   mirror_arm.cc
   chunk_executor.cc
   bridge.cc
+  bridge_ceremonies.cc
+  bridge_metrics.cc
   app.cc
   benchmark.cc)
 target_link_libraries(msact_arm_bridge

@@ -89,23 +89,15 @@ int RunBridge(const RunConfig& config) {
 
   // [role][side]; leaders only in teleop.
   std::array<std::array<ArmInterface*, aloha::kNumArms>, 2> arms{};
-  std::vector<std::unique_ptr<MirrorArm>> mirrors;
+  std::unique_ptr<MirrorRig> mirrors;
   std::unique_ptr<EmulatedRig> emulated;
   std::unique_ptr<ArmRig> rig;
   std::array<std::array<std::string, aloha::kNumArms>, 2> paths;
   if (config.bus == BusKind::kMirror) {
+    mirrors = std::make_unique<MirrorRig>(&arm_config, &robot, with_leaders, &DefaultClock());
     for (ArmRole role : {ArmRole::kFollower, ArmRole::kLeader}) {
-      if (role == ArmRole::kLeader && !with_leaders) continue;
-      const ArmHardwareSpec& spec = arm_config.spec(role);
-      const ArmCodec codec(role, &spec, &robot);
-      std::array<double, aloha::kJointsPerArm> rest{};  // powered up in the sleep pose
-      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
-        rest[j] = codec.JointFromCommand(j, spec.safe_pose[j]);
-      }
       for (aloha::Side side : kSides) {
-        mirrors.push_back(std::make_unique<MirrorArm>(ArmName(role, side), role, &spec, &robot,
-                                                      &DefaultClock(), rest));
-        arms[static_cast<int>(role)][static_cast<int>(side)] = mirrors.back().get();
+        arms[static_cast<int>(role)][static_cast<int>(side)] = mirrors->arm(role, side);
       }
     }
     spdlog::info("mirror arms: no servos, the goals become the state with a 30 ms lag");

@@ -9,7 +9,7 @@
 #include "services/arm_bridge/dynamixel_arm.h"
 #include "services/arm_bridge/dynamixel_bus.h"
 #include "services/arm_bridge/emulated_bus.h"
-#include "services/arm_bridge/emulated_servo.h"
+#include "services/arm_bridge/emulated_servo_chain.h"
 #include "services/arm_bridge/serial_port.h"
 
 namespace msact::arm_bridge {

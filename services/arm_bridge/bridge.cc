@@ -18,21 +18,11 @@ constexpr int kMetricsEveryTicks = 25;
 // LCM drops the newest message when a subscription's queue is full; the bridge keeps only the
 // newest command itself, so the queue only has to outlast a stall of a few ticks.
 constexpr int kCommandQueue = 8;
-// A ceremony waits up to this many ticks for the servos to reach its last goal.
-constexpr int kSettleTicks = 50;
-constexpr double kSettledRad = 0.01;
-constexpr double kSettledGripper = 0.02;
 // Goal writes closer together than this wait for the tick: bounds the bus load a flood of
 // (valid) commands could cause.
 constexpr int64_t kMinWriteIntervalNs = 1'000'000;
 
 int First(aloha::Side side) { return aloha::JointIndex(side, aloha::ArmJoint::kWaist); }
-
-std::array<double, aloha::kJointsPerArm> Slice(const JointVector& v, aloha::Side side) {
-  std::array<double, aloha::kJointsPerArm> out{};
-  std::copy_n(v.begin() + First(side), aloha::kJointsPerArm, out.begin());
-  return out;
-}
 
 }  // namespace
 
@@ -60,17 +50,6 @@ const char* BridgeModeName(BridgeMode mode) {
   }
   return "unknown";
 }
-
-void ArmBridge::Window::Add(double value) {
-  if (values_.size() < kCapacity) {
-    values_.push_back(static_cast<float>(value));
-  } else {
-    values_[next_] = static_cast<float>(value);
-    next_ = (next_ + 1) % kCapacity;
-  }
-}
-
-double ArmBridge::Window::Percentile(double p) const { return msact::Percentile(values_, p); }
 
 ArmBridge::ArmBridge(const BridgeOptions& options, const RobotConfig* robot,
                      std::array<ArmInterface*, aloha::kNumArms> followers,
@@ -332,7 +311,7 @@ void ArmBridge::WriteFollowers(const JointVector& target) {
   const JointVector goal = gate_.Step(target, fraction);
   for (aloha::Side side : kSides) {
     ArmInterface* arm = followers_[static_cast<int>(side)];
-    if (!arm->faulted()) arm->Write(Slice(goal, side));
+    if (!arm->faulted()) arm->Write(OneArm(goal, side));
   }
   command_pending_ = false;
   ++stats_.goal_writes;
@@ -406,103 +385,6 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
   WriteNewInput();
 }
 
-void ArmBridge::MoveSlowly(
-    const std::vector<std::pair<ArmInterface*, std::array<double, 7>>>& targets,
-    const std::string& what, const StopPredicate& should_stop) {
-  phase_detail_ = what;
-  ReadArms();
-  std::vector<std::array<double, 7>> starts;
-  double duration_s = options_.ceremony_min_duration_s;
-  for (const auto& [arm, target] : targets) {
-    starts.push_back(CommandUnits(*arm));
-    for (int j = 0; j < aloha::kJointsPerArm; ++j) {
-      duration_s = std::max(duration_s,
-                            std::abs(target[j] - starts.back()[j]) / options_.ceremony_speed_rad_s);
-    }
-  }
-  const int steps = static_cast<int>(std::ceil(duration_s * 1e6 / aloha::kControlPeriodUs));
-  spdlog::info("{} ({:.1f} s)", what, duration_s);
-  RateLoop loop(aloha::kControlPeriodUs, clock_);
-  loop.Start();
-  for (int step = 1; step <= steps; ++step) {
-    if (StopRequested(should_stop)) return;
-    loop.Wait();
-    ReadArms();
-    PublishStates();
-    node_->HandleFor(0);
-    const double s = static_cast<double>(step) / steps;
-    const double blend = s * s * (3.0 - 2.0 * s);  // smooth start and stop
-    for (size_t i = 0; i < targets.size(); ++i) {
-      ArmInterface* arm = targets[i].first;
-      if (arm->faulted()) continue;
-      std::array<double, 7> goal{};
-      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
-        goal[j] = starts[i][j] + blend * (targets[i].second[j] - starts[i][j]);
-      }
-      arm->Write(goal);
-    }
-  }
-  // Let the servos catch up with the last goal before anyone relies on the pose (or turns the
-  // torque off: the arms have no brakes).
-  for (int tick = 0; tick < kSettleTicks; ++tick) {
-    bool settled = true;
-    for (const auto& [arm, target] : targets) {
-      const std::array<double, 7> now = CommandUnits(*arm);
-      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
-        const double tolerance = aloha::IsGripper(j) ? kSettledGripper : kSettledRad;
-        settled = settled && (arm->faulted() || std::abs(now[j] - target[j]) <= tolerance);
-      }
-    }
-    if (settled) break;
-    loop.Wait();
-    ReadArms();
-    PublishStates();
-    node_->HandleFor(0);
-  }
-}
-
-void ArmBridge::Start(const StopPredicate& should_stop) {
-  node_->SetState(service_heartbeat_t::STATE_STARTING, "configuring the arms");
-  for (ArmInterface* arm : ActiveArms()) {
-    if (!arm->Configure()) throw BridgeError(arm->last_error());
-    for (const std::string& warning : arm->warnings()) spdlog::warn("{}", warning);
-    if (arm->faulted()) spdlog::error("{}", arm->fault());
-  }
-  if (options_.mode != BridgeMode::kPassive) {
-    std::vector<ArmInterface*> powered(followers_.begin(), followers_.end());
-    if (options_.mode == BridgeMode::kTeleop)
-      powered.insert(powered.end(), leaders_.begin(), leaders_.end());
-    for (ArmInterface* arm : powered) {
-      if (arm->faulted()) continue;
-      if (!arm->Activate()) throw BridgeError(arm->last_error());
-    }
-    if (options_.ceremonies) {
-      std::vector<std::pair<ArmInterface*, std::array<double, 7>>> targets;
-      for (ArmInterface* arm : powered) {
-        const int side = arm == followers_[1] || arm == leaders_[1] ? 1 : 0;
-        std::array<double, 7> pose = Slice(robot_->start_pose, static_cast<aloha::Side>(side));
-        pose[kGripper] = arm->codec().spec().gripper_rest;
-        targets.emplace_back(arm, pose);
-      }
-      MoveSlowly(targets, "moving to the start pose", should_stop);
-    }
-    if (options_.mode == BridgeMode::kTeleop) {
-      for (ArmInterface* leader : leaders_) {  // the operator moves them
-        if (!leader->Deactivate()) {
-          spdlog::warn("{}: torque off failed: {}", leader->name(), leader->last_error());
-        }
-      }
-    }
-  }
-  ReadArms();
-  gate_.Arm(FollowerCommandUnits());
-  ready_ = true;
-  phase_detail_.clear();
-  node_->SetState(service_heartbeat_t::STATE_RUNNING);
-  UpdateMetrics();
-  spdlog::info("arm bridge running in {} mode", BridgeModeName(options_.mode));
-}
-
 void ArmBridge::Run(const StopPredicate& should_stop) {
   RateLoop loop(aloha::kControlPeriodUs, clock_);
   loop.Start();
@@ -510,114 +392,6 @@ void ArmBridge::Run(const StopPredicate& should_stop) {
     // Between ticks: LCM, also after a tick that overran.
     loop.WaitHandling([this](int timeout_ms) { node_->HandleFor(timeout_ms); });
     Tick();
-  }
-}
-
-void ArmBridge::Stop() {
-  ready_ = false;
-  if (options_.mode == BridgeMode::kPassive) return;
-  node_->SetState(service_heartbeat_t::STATE_STOPPING, "moving to the safe pose");
-  std::vector<ArmInterface*> parked;
-  for (ArmInterface* arm : followers_) parked.push_back(arm);
-  if (options_.park_leaders) {
-    for (ArmInterface* leader : leaders_) {
-      if (leader != nullptr && !leader->faulted() && (leader->active() || leader->Activate())) {
-        parked.push_back(leader);
-      }
-    }
-  }
-  if (options_.ceremonies) {
-    std::vector<std::pair<ArmInterface*, std::array<double, 7>>> targets;
-    for (ArmInterface* arm : parked) {
-      if (!arm->faulted() && arm->active())
-        targets.emplace_back(arm, arm->codec().spec().safe_pose);
-    }
-    // The shut-down move runs to its end, whatever asks the process to stop.
-    MoveSlowly(targets, "shutting down: moving to the safe pose", {});
-  }
-  if (!options_.torque_off_on_exit) return;
-  for (ArmInterface* arm : parked) {
-    if (arm->faulted()) {
-      spdlog::warn("{} is faulted and was not parked: left holding with torque on", arm->name());
-      continue;
-    }
-    // An arm whose torque could not be turned off is still holding: the operator must know
-    // before touching it.
-    if (arm->active() && !arm->Deactivate()) {
-      spdlog::error("{}: torque off failed at shutdown, the arm may still hold: {}", arm->name(),
-                    arm->last_error());
-    }
-  }
-  UpdateMetrics();
-}
-
-BridgeStats ArmBridge::stats() const {
-  BridgeStats s = stats_;
-  s.period_error_p50_us = period_errors_us_.Percentile(50);
-  s.period_error_p99_us = period_errors_us_.Percentile(99);
-  s.bus_cycle_p50_us = bus_cycles_us_.Percentile(50);
-  s.bus_cycle_p99_us = bus_cycles_us_.Percentile(99);
-  s.command_latency_p50_us = latencies_us_.Percentile(50);
-  s.command_latency_p99_us = latencies_us_.Percentile(99);
-  s.command_age_p50_us = ages_us_.Percentile(50);
-  s.command_age_p99_us = ages_us_.Percentile(99);
-  return s;
-}
-
-void ArmBridge::UpdateMetrics() {
-  const BridgeStats s = stats();
-  node_->SetMetric("ticks", static_cast<double>(s.ticks));
-  node_->SetMetric("goal_writes", static_cast<double>(s.goal_writes));
-  for (const auto& [name, value] : gate_.Metrics(node_->counters(kCommandChannel).invalid)) {
-    node_->SetMetric(name, value);
-  }
-  node_->SetMetric("rejected_not_ready", static_cast<double>(s.commands_ignored_not_ready));
-  node_->SetMetric("chunks_accepted", static_cast<double>(s.chunks_accepted));
-  node_->SetMetric("chunks_rejected", static_cast<double>(s.chunks_rejected));
-  dxl::BusCounters bus;
-  int faulted = 0;
-  std::string faults;
-  for (const ArmInterface* arm : ActiveArms()) {
-    const dxl::BusCounters& c = arm->bus_counters();
-    bus.timeouts += c.timeouts;
-    bus.crc_errors += c.crc_errors;
-    bus.corrupt += c.corrupt;
-    bus.retries += c.retries;
-    bus.port_errors += c.port_errors;
-    if (arm->faulted()) {
-      ++faulted;
-      if (!faults.empty()) faults += "; ";
-      faults += arm->fault();
-    }
-  }
-  node_->SetMetric("arms_faulted", faulted);
-  node_->SetMetric("arm_recoveries", static_cast<double>(s.recoveries));
-  node_->SetMetric("bus_timeouts", static_cast<double>(bus.timeouts));
-  node_->SetMetric("bus_crc_errors", static_cast<double>(bus.crc_errors));
-  node_->SetMetric("bus_corrupt", static_cast<double>(bus.corrupt));
-  node_->SetMetric("bus_retries", static_cast<double>(bus.retries));
-  node_->SetMetric("bus_port_errors", static_cast<double>(bus.port_errors));
-  node_->SetMetric("period_error_p50_us", s.period_error_p50_us);
-  node_->SetMetric("period_error_p99_us", s.period_error_p99_us);
-  node_->SetMetric("bus_cycle_p50_us", s.bus_cycle_p50_us);
-  node_->SetMetric("bus_cycle_p99_us", s.bus_cycle_p99_us);
-  node_->SetMetric("command_latency_p50_us", s.command_latency_p50_us);
-  node_->SetMetric("command_latency_p99_us", s.command_latency_p99_us);
-  faults_ = faults;
-  ReportServiceState();
-}
-
-void ArmBridge::ReportServiceState() {
-  if (!ready_) return;
-  if (!faults_.empty()) {
-    node_->SetState(service_heartbeat_t::STATE_DEGRADED, faults_);
-  } else if (gate_.holding() && gate_.watchdog().ever_fed() &&
-             options_.mode == BridgeMode::kFollower) {
-    node_->SetState(service_heartbeat_t::STATE_DEGRADED,
-                    "holding: no valid command within " +
-                        std::to_string(gate_.watchdog().limit_us() / 1000) + " ms");
-  } else {
-    node_->SetState(service_heartbeat_t::STATE_RUNNING);
   }
 }
 

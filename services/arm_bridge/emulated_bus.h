@@ -5,7 +5,7 @@
 #include <string>
 #include <thread>
 
-#include "services/arm_bridge/emulated_servo.h"
+#include "services/arm_bridge/emulated_servo_chain.h"
 
 namespace msact::dxl {
 

@@ -109,4 +109,28 @@ void MirrorArm::LatchHardwareFault(const std::string& detail) {
   fault_ = name_ + ": " + detail;
 }
 
+MirrorRig::MirrorRig(const ArmBridgeConfig* config, const RobotConfig* robot, bool with_leaders,
+                     Clock* clock, const std::optional<JointVector>& power_up) {
+  for (ArmRole role : {ArmRole::kFollower, ArmRole::kLeader}) {
+    if (role == ArmRole::kLeader && !with_leaders) continue;
+    const ArmHardwareSpec& spec = config->spec(role);
+    const ArmCodec codec(role, &spec, robot);
+    for (aloha::Side side : {aloha::Side::kLeft, aloha::Side::kRight}) {
+      std::array<double, aloha::kJointsPerArm> joint_rad{};
+      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
+        const double command =
+            power_up ? (*power_up)[aloha::JointIndex(side, static_cast<aloha::ArmJoint>(j))]
+                     : spec.safe_pose[j];
+        joint_rad[j] = codec.JointFromCommand(j, command);
+      }
+      arms_[static_cast<int>(role)][static_cast<int>(side)] =
+          std::make_unique<MirrorArm>(ArmName(role, side), role, &spec, robot, clock, joint_rad);
+    }
+  }
+}
+
+MirrorArm* MirrorRig::arm(ArmRole role, aloha::Side side) const {
+  return arms_[static_cast<int>(role)][static_cast<int>(side)].get();
+}
+
 }  // namespace msact::arm_bridge

@@ -2,11 +2,14 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "services/arm_bridge/arm_interface.h"
 #include "services/common/clock.h"
+#include "services/common/robot_spec.h"
 
 namespace msact::arm_bridge {
 
@@ -89,6 +92,23 @@ class MirrorArm final : public ArmInterface {
   std::string last_error_;
   std::vector<std::string> warnings_;
   dxl::BusCounters counters_;
+};
+
+/// The arms of `msact-arm-bridge run --bus mirror` and of the bridge's loop tests: a MirrorArm
+/// per follower, and per leader with `with_leaders`, as ArmRig holds DynamixelArms. Each powers
+/// up at `power_up` [command units, ALOHA's 14-joint order; leaders take the same pose], or
+/// without one at its role's safe pose (where a rig's arms rest before start-up).
+///
+/// The config, robot config and clock are borrowed and must outlive the rig.
+class MirrorRig {
+ public:
+  MirrorRig(const ArmBridgeConfig* config, const RobotConfig* robot, bool with_leaders,
+            Clock* clock, const std::optional<JointVector>& power_up = std::nullopt);
+  /// nullptr for a leader of a rig without leaders.
+  MirrorArm* arm(ArmRole role, aloha::Side side) const;
+
+ private:
+  std::array<std::array<std::unique_ptr<MirrorArm>, aloha::kNumArms>, 2> arms_;  // [role][side]
 };
 
 }  // namespace msact::arm_bridge

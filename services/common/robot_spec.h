@@ -58,6 +58,15 @@ constexpr double kMaxPlausibleJointValue = 1000.0;
 /// The 14 joints in ACT's layout: arm joints [rad], grippers normalised 0 (closed) .. 1 (open).
 using JointVector = std::array<double, aloha::kNumJoints>;
 
+/// The 7 joints of `side`'s arm out of the 14, in the arm's own order (waist .. gripper).
+inline std::array<double, aloha::kJointsPerArm> OneArm(const JointVector& joints,
+                                                       aloha::Side side) {
+  std::array<double, aloha::kJointsPerArm> arm{};
+  const int first = aloha::JointIndex(side, aloha::ArmJoint::kWaist);
+  for (int j = 0; j < aloha::kJointsPerArm; ++j) arm[j] = joints[first + j];
+  return arm;
+}
+
 /// Gripper calibration: how raw gripper readings map to the normalised 0 (closed) .. 1 (open)
 /// value on LCM. Leader and follower grippers differ, and so do hardware revisions (original
 /// ALOHA vs. the Trossen ALOHA 2 kits), which is why these live in a file, not in code.

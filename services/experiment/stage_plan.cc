@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <utility>
 
 namespace msact::experiment {
 namespace {
@@ -22,6 +23,15 @@ std::string Join(const std::vector<std::string>& parts) {
 
 std::string Bin(const CommandContext& context, const std::string& name) {
   return (fs::path(context.bin_dir) / name).string();
+}
+
+// argv of `program subcommand` followed by `flags`, each a flag and its value.
+using FlagValues = std::vector<std::pair<std::string, std::string>>;
+std::vector<std::string> Argv(std::string program, std::string subcommand,
+                              const FlagValues& flags) {
+  std::vector<std::string> argv = {std::move(program), std::move(subcommand)};
+  for (const auto& [flag, value] : flags) argv.insert(argv.end(), {flag, value});
+  return argv;
 }
 
 }  // namespace
@@ -112,102 +122,59 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
   const DemonstrationSettings& d = p.demonstrations;
   switch (stage.kind) {
     case StageKind::kDemonstrations:
-      return {Bin(context, "msact-sim"),
-              "record-scripted",
-              "--task",
-              stage.task,
-              "--cameras",
-              Join(d.cameras),
-              "--image",
-              d.image,
-              "--seed",
-              std::to_string(d.seed),
-              "--episodes",
-              std::to_string(d.episodes),
-              "--episode-ticks",
-              std::to_string(d.episode_ticks),
-              "--out",
-              stage.dir};
+      return Argv(Bin(context, "msact-sim"), "record-scripted",
+                  {{"--task", stage.task},
+                   {"--cameras", Join(d.cameras)},
+                   {"--image", d.image},
+                   {"--seed", std::to_string(d.seed)},
+                   {"--episodes", std::to_string(d.episodes)},
+                   {"--episode-ticks", std::to_string(d.episode_ticks)},
+                   {"--out", stage.dir}});
     case StageKind::kTraining: {
       const VariantSpec& v = FindVariant(p, stage.variant);
       const TrainingSettings& s = v.training;
-      std::vector<std::string> argv = {Bin(context, "msact-policy"),
-                                       "train",
-                                       "--episodes",
-                                       stage.input_dir,
-                                       "--output",
-                                       stage.dir,
-                                       "--variant",
-                                       v.model,
-                                       "--cameras",
-                                       Join(d.cameras),
-                                       "--image",
-                                       d.image,
-                                       "--steps",
-                                       std::to_string(s.steps),
-                                       "--batch",
-                                       std::to_string(s.batch),
-                                       "--lr",
-                                       Number(s.lr),
-                                       "--backbone-lr",
-                                       Number(s.backbone_lr),
-                                       "--attention-lr",
-                                       Number(s.attention_lr),
-                                       "--weight-decay",
-                                       Number(s.weight_decay),
-                                       "--kl-weight",
-                                       Number(s.kl_weight),
-                                       "--attention-loss-weight",
-                                       Number(s.attention_loss_weight),
-                                       "--seed",
-                                       std::to_string(s.seed),
-                                       "--device",
-                                       s.device,
-                                       "--threads",
-                                       std::to_string(s.threads),
-                                       "--precision",
-                                       s.precision,
-                                       "--checkpoint-interval",
-                                       std::to_string(s.checkpoint_interval),
-                                       "--validation-interval",
-                                       std::to_string(s.validation_interval)};
-      if (!s.model_config.empty()) argv.insert(argv.end(), {"--model-config", s.model_config});
-      if (!s.resnet18_weights.empty()) {
-        argv.insert(argv.end(), {"--resnet18-weights", s.resnet18_weights});
-      }
-      if (!resume_checkpoint.empty()) argv.insert(argv.end(), {"--resume", resume_checkpoint});
-      return argv;
+      FlagValues flags = {{"--episodes", stage.input_dir},
+                          {"--output", stage.dir},
+                          {"--variant", v.model},
+                          {"--cameras", Join(d.cameras)},
+                          {"--image", d.image},
+                          {"--steps", std::to_string(s.steps)},
+                          {"--batch", std::to_string(s.batch)},
+                          {"--lr", Number(s.lr)},
+                          {"--backbone-lr", Number(s.backbone_lr)},
+                          {"--attention-lr", Number(s.attention_lr)},
+                          {"--weight-decay", Number(s.weight_decay)},
+                          {"--kl-weight", Number(s.kl_weight)},
+                          {"--attention-loss-weight", Number(s.attention_loss_weight)},
+                          {"--seed", std::to_string(s.seed)},
+                          {"--device", s.device},
+                          {"--threads", std::to_string(s.threads)},
+                          {"--precision", s.precision},
+                          {"--checkpoint-interval", std::to_string(s.checkpoint_interval)},
+                          {"--validation-interval", std::to_string(s.validation_interval)}};
+      if (!s.model_config.empty()) flags.emplace_back("--model-config", s.model_config);
+      if (!s.resnet18_weights.empty()) flags.emplace_back("--resnet18-weights", s.resnet18_weights);
+      if (!resume_checkpoint.empty()) flags.emplace_back("--resume", resume_checkpoint);
+      return Argv(Bin(context, "msact-policy"), "train", flags);
     }
     case StageKind::kEvaluation: {
       const EvaluationSettings& e = p.evaluation;
-      std::vector<std::string> argv = {Bin(context, "msact-sim"),
-                                       "eval",
-                                       "--lcm-url",
-                                       context.lcm_url,
-                                       "--task",
-                                       stage.task,
-                                       "--cameras",
-                                       Join(d.cameras),
-                                       "--image",
-                                       d.image,
-                                       "--mode",
-                                       e.mode,
-                                       "--seed",
-                                       std::to_string(e.seed),
-                                       "--episodes",
-                                       std::to_string(stage.episodes),
-                                       "--episode-ticks",
-                                       std::to_string(e.episode_ticks),
-                                       "--results-dir",
-                                       (fs::path(stage.dir) / "episodes").string(),
-                                       "--json",
-                                       (fs::path(stage.dir) / "summary.json").string()};
+      FlagValues flags = {{"--lcm-url", context.lcm_url},
+                          {"--task", stage.task},
+                          {"--cameras", Join(d.cameras)},
+                          {"--image", d.image},
+                          {"--mode", e.mode},
+                          {"--seed", std::to_string(e.seed)},
+                          {"--episodes", std::to_string(stage.episodes)},
+                          {"--episode-ticks", std::to_string(e.episode_ticks)},
+                          {"--results-dir", (fs::path(stage.dir) / "episodes").string()},
+                          {"--json", (fs::path(stage.dir) / "summary.json").string()}};
       if (stage.condition == "analysis") {
-        argv.insert(argv.end(), {"--trace-dir", (fs::path(stage.dir) / "traces").string()});
+        flags.emplace_back("--trace-dir", (fs::path(stage.dir) / "traces").string());
       } else if (stage.condition != "clean") {
-        argv.insert(argv.end(), {"--disturbance", stage.condition});
+        flags.emplace_back("--disturbance", stage.condition);
       }
-      return argv;
+      return Argv(Bin(context, "msact-sim"), "eval", flags);
     }
   }
   return {};
@@ -216,20 +183,13 @@ std::vector<std::string> StageCommand(const Protocol& p, const Stage& stage,
 std::vector<std::string> ServeCommand(const Protocol& p, const Stage& stage,
                                       const CommandContext& context) {
   const EvaluationSettings& e = p.evaluation;
-  return {Bin(context, "msact-policy"),
-          "serve",
-          "--lcm-url",
-          context.lcm_url,
-          "--checkpoint",
-          EvaluatedCheckpoint(stage),
-          "--device",
-          e.device,
-          "--threads",
-          std::to_string(e.threads),
-          "--precision",
-          e.precision,
-          "--log-level",
-          "warn"};
+  return Argv(Bin(context, "msact-policy"), "serve",
+              {{"--lcm-url", context.lcm_url},
+               {"--checkpoint", EvaluatedCheckpoint(stage)},
+               {"--device", e.device},
+               {"--threads", std::to_string(e.threads)},
+               {"--precision", e.precision},
+               {"--log-level", "warn"}});
 }
 
 }  // namespace msact::experiment

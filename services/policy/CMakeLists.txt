@@ -14,13 +14,19 @@ foreach(target torch torch_library torch_cpu torch_cpu_library c10 torch_cuda to
 endforeach()
 
 add_library(msact_policy_model
+  model/backbone.cc
+  model/benchmark.cc
+  model/checkpoint.cc
+  model/host_memory.cc
+  model/image_ops.cc
   model/model_config.cc
   model/msact_model.cc
-  model/checkpoint.cc
+  model/position_encoding.cc
+  model/precision.cc
+  model/spatial_attention.cc
   model/synthetic_scene.cc
-  model/benchmark.cc
-  model/host_memory.cc
-  model/precision.cc)
+  model/train_step.cc
+  model/transformer.cc)
 target_include_directories(msact_policy_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(msact_policy_model
   PUBLIC torch nlohmann_json::nlohmann_json
@@ -34,6 +40,7 @@ if(TARGET msact_common)
   add_library(msact_policy_train
     train/episode_dataset.cc
     train/trainer.cc
+    train/training_log.cc
     train/train_command.cc)
   target_link_libraries(msact_policy_train
     PUBLIC msact_policy_model msact_common CLI11::CLI11

@@ -13,6 +13,7 @@ target_compile_definitions(arm_bridge_unit_test PRIVATE MSACT_SOURCE_DIR="${PROJ
 # bytes at 1 Mbps).
 msact_add_test(NAME arm_bridge_emulated_test
   SOURCES
+    emulated_servo_chain_test.cc
     emulated_servo_test.cc
     serial_port_test.cc
     dynamixel_bus_test.cc
@@ -22,7 +23,9 @@ msact_add_test(NAME arm_bridge_emulated_test
 
 # The bridge's loop with in-process LCM: every safety behaviour on mirror arms and a fake clock;
 # faults, torque, ceremonies and the modes on emulated Dynamixel chains in real time.
-msact_add_test(NAME arm_bridge_loop_test SOURCES bridge_test.cc LIBS msact_arm_bridge
+msact_add_test(NAME arm_bridge_loop_test
+               SOURCES bridge_test.cc bridge_ceremonies_test.cc bridge_metrics_test.cc
+               LIBS msact_arm_bridge
                LABELS arm_bridge integration)
 
 # msact-arm-bridge as a process over udpm (emulated bus, and a device path from `emulate`).

@@ -4,156 +4,14 @@
 
 #include <cmath>
 #include <limits>
-#include <thread>
 
-#include "services/arm_bridge/mirror_arm.h"
-#include "tests/arm_bridge/emulated_rig_fixture.h"
+#include "tests/arm_bridge/bridge_fixture.h"
 
 namespace msact::arm_bridge {
 namespace {
 
 using aloha::ArmJoint;
 using aloha::Side;
-constexpr int kLeftWaist = aloha::JointIndex(Side::kLeft, ArmJoint::kWaist);
-constexpr int kRightWaist = aloha::JointIndex(Side::kRight, ArmJoint::kWaist);
-constexpr int kLeftShoulder = aloha::JointIndex(Side::kLeft, ArmJoint::kShoulder);
-constexpr int kLeftGripper = aloha::JointIndex(Side::kLeft, ArmJoint::kGripper);
-
-double MetricOf(const service_heartbeat_t& beat, const std::string& name) {
-  for (int i = 0; i < beat.num_metrics; ++i) {
-    if (beat.metric_names[i] == name) return beat.metric_values[i];
-  }
-  ADD_FAILURE() << "no metric " << name;
-  return -1;
-}
-
-// The bridge's loop with an in-process LCM (memq): the test publishes commands and reads
-// ALOHA_STATE on the same node the bridge uses, and drives the 50 Hz ticks itself. Which arms
-// and which clock is the subclass's: mirror arms on a fake clock (BridgeTest) or emulated
-// Dynamixel chains behind ptys in real time (DynamixelBridgeTest).
-class BridgeLoopTest : public ::testing::Test {
- protected:
-  explicit BridgeLoopTest(Clock* clock) : node_("memq://", "msact-arm-bridge"), clock_(clock) {
-    node_.Subscribe<arm_state_t>(
-        kStateChannel, [this](const arm_state_t& m, const ReceiveInfo&) { states_.push_back(m); });
-    node_.Subscribe<arm_state_t>(
-        kLeaderStateChannel,
-        [this](const arm_state_t& m, const ReceiveInfo&) { leader_states_.push_back(m); });
-    options_.ceremonies = false;
-  }
-
-  virtual std::array<ArmInterface*, 2> Followers() = 0;
-  virtual std::array<ArmInterface*, 2> Leaders() = 0;
-  /// Until the next 20 ms tick is due.
-  virtual void WaitForNextTick(std::chrono::steady_clock::time_point due) = 0;
-
-  void MakeBridge() {
-    dut_ = std::make_unique<ArmBridge>(options_, &robot_, Followers(), Leaders(), &node_, clock_);
-  }
-  void Start() {
-    MakeBridge();
-    dut_->Start();
-  }
-  // `n` ticks of 20 ms; `each` runs after every tick's publish (e.g. to send a command).
-  void RunTicks(int n, const std::function<void(int)>& each = nullptr) {
-    for (int i = 0; i < n; ++i) {
-      const auto due = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
-      dut_->Tick();
-      dut_->HandleMessages();
-      if (each) each(i);
-      dut_->HandleMessages();
-      WaitForNextTick(due);
-    }
-  }
-  arm_command_t Command(const JointVector& position, const std::string& source = "policy") {
-    arm_command_t msg;
-    msg.utime = clock_->NowUtime();
-    msg.seq = command_seq_++;
-    msg.source = source;
-    msg.observation_utime = states_.empty() ? 0 : states_.back().utime;
-    msg.observation_seq = states_.empty() ? 0 : states_.back().seq;
-    msg.num_joints = aloha::kNumJoints;
-    msg.position.assign(position.begin(), position.end());
-    msg.auth_size = 0;
-    return msg;
-  }
-  void Send(const arm_command_t& msg) { node_.PublishAsIs(kCommandChannel, msg); }
-  JointVector Pose() const { return robot_.start_pose; }
-  service_heartbeat_t Heartbeat() { return node_.MakeHeartbeat(); }
-
-  RobotConfig robot_ = RobotConfig::OriginalAloha();
-  ArmBridgeConfig arm_config_ = ArmBridgeConfig::Aloha();
-  LcmNode node_;
-  Clock* clock_;
-  BridgeOptions options_;
-  std::unique_ptr<ArmBridge> dut_;
-  std::vector<arm_state_t> states_;
-  std::vector<arm_state_t> leader_states_;
-  int64_t command_seq_ = 0;
-};
-
-// The loop's safety on mirror arms and a fake clock: deterministic, and a second of the loop
-// takes milliseconds.
-class BridgeTest : public BridgeLoopTest {
- protected:
-  BridgeTest() : BridgeLoopTest(&fake_clock_) {}
-
-  std::array<ArmInterface*, 2> Followers() override {
-    for (Side side : {Side::kLeft, Side::kRight}) {
-      std::array<double, aloha::kJointsPerArm> joint_rad{};
-      const ArmCodec codec(ArmRole::kFollower, &arm_config_.follower, &robot_);
-      for (int j = 0; j < aloha::kJointsPerArm; ++j) {
-        const int i = aloha::JointIndex(side, static_cast<ArmJoint>(j));
-        joint_rad[j] = codec.JointFromCommand(j, power_up_pose_[i]);
-      }
-      followers_[static_cast<int>(side)] =
-          std::make_unique<MirrorArm>(ArmName(ArmRole::kFollower, side), ArmRole::kFollower,
-                                      &arm_config_.follower, &robot_, &fake_clock_, joint_rad);
-    }
-    return {followers_[0].get(), followers_[1].get()};
-  }
-  std::array<ArmInterface*, 2> Leaders() override { return {nullptr, nullptr}; }
-  void WaitForNextTick(std::chrono::steady_clock::time_point) override {
-    fake_clock_.AdvanceNs(aloha::kControlPeriodUs * 1000);
-  }
-  /// The goal last written to joint `joint` of a follower [rad].
-  double Goal(Side side, int joint) const {
-    return followers_[static_cast<int>(side)]->goal_rad()[joint];
-  }
-
-  FakeClock fake_clock_;
-  /// Where the mirror arms stand at power-up [command units]: the start pose the tests command,
-  /// so that the start-up guard stays out of the way except where a test moves this.
-  JointVector power_up_pose_ = robot_.start_pose;
-  std::array<std::unique_ptr<MirrorArm>, 2> followers_;
-};
-
-// The loop on the Dynamixel path: emulated servo chains behind ptys, in real time (the emulator
-// paces the bytes at 1 Mbps), for what only servos show (faults, torque, ceremonies, teleop).
-class DynamixelBridgeTest : public BridgeLoopTest {
- protected:
-  explicit DynamixelBridgeTest(bool leaders = false)
-      : BridgeLoopTest(&DefaultClock()), rig_(leaders) {
-    // Without the ceremonies the arms stand where the emulator powers up, ~1 rad from the start
-    // pose most tests command: the start-up guard (BridgeTest.StartupGuard...) would ramp there.
-    options_.gate.startup.tolerance_rad = 10.0;
-  }
-  std::array<ArmInterface*, 2> Followers() override {
-    return {rig_.arm(ArmRole::kFollower, Side::kLeft), rig_.arm(ArmRole::kFollower, Side::kRight)};
-  }
-  std::array<ArmInterface*, 2> Leaders() override {
-    return {rig_.arm(ArmRole::kLeader, Side::kLeft), rig_.arm(ArmRole::kLeader, Side::kRight)};
-  }
-  void WaitForNextTick(std::chrono::steady_clock::time_point due) override {
-    std::this_thread::sleep_until(due);
-  }
-  int32_t EmulatedGoal(Side side, int joint) {
-    return *rig_.chain(ArmRole::kFollower, side)
-                ->GoalPosition(rig_.config.follower.joints[joint].id);
-  }
-
-  EmulatedRigFixture rig_;
-};
 
 TEST_F(BridgeTest, FollowsCommandsAndPublishesTheActLayoutAt50Hz) {
   Start();
@@ -235,43 +93,6 @@ TEST_F(BridgeTest, WatchdogHoldsWhenCommandsStopAndResumes) {
 }
 
 // #15.7: at the default setting the arms hold, and ALOHA_STATE and the heartbeat say so, within
-// 100 ms (five 50 Hz states) of the last command; it took 221-243 ms (the state was published
-// before the watchdog was evaluated, and the heartbeat waited for the 1 Hz metrics).
-TEST_F(BridgeTest, TheDefaultWatchdogReportsHoldingWithinFiveTicksOfTheLastCommand) {
-  Start();
-  JointVector target = Pose();
-  target[kLeftWaist] += 0.1;
-  RunTicks(20, [&](int) { Send(Command(target)); });
-  ASSERT_EQ(+states_.back().status, +arm_state_t::STATUS_OK);
-  const size_t last_commanded = states_.size();
-  RunTicks(5);
-  size_t first_holding = states_.size();
-  for (size_t i = last_commanded; i < states_.size(); ++i) {
-    if (states_[i].status == arm_state_t::STATUS_HOLDING) {
-      first_holding = i;
-      break;
-    }
-  }
-  ASSERT_LT(first_holding, states_.size()) << "no HOLDING state within 5 ticks (100 ms)";
-  EXPECT_GE(first_holding - last_commanded, 2u) << "two missed commands are not yet a hold";
-  EXPECT_TRUE(dut_->holding());
-  const service_heartbeat_t beat = Heartbeat();  // no UpdateMetrics: the hold itself updates it
-  EXPECT_EQ(+beat.state, +service_heartbeat_t::STATE_DEGRADED) << beat.state_detail;
-  EXPECT_EQ(MetricOf(beat, "holding"), 1);
-}
-
-// #15.13: NaN never reaches the command filter over LCM (the node's validation drops it), so
-// the heartbeat's non-finite counter stayed 0 whatever arrived; it now counts those drops.
-TEST_F(BridgeTest, MalformedCommandsAreCountedInTheHeartbeat) {
-  Start();
-  JointVector target = Pose();
-  target[kLeftWaist] = std::numeric_limits<double>::quiet_NaN();
-  RunTicks(3, [&](int) { Send(Command(target)); });
-  dut_->UpdateMetrics();
-  EXPECT_EQ(MetricOf(Heartbeat(), "rejected_malformed"), 3);
-  EXPECT_EQ(dut_->gate().filter().accepted(), 0);
-}
-
 TEST_F(BridgeTest, HoldAtCurrentPositionStopsAMoveHalfway) {
   options_.gate.watchdog_us = 60'000;
   options_.gate.hold_mode = arm_control::HoldMode::kCurrentPosition;
@@ -473,31 +294,6 @@ TEST_F(BridgeTest, ChunksAndAKeyDoNotGoTogether) {
   options_.accept_chunks = true;
   options_.gate.filter.key = arm_control::CommandKey::Generate();
   EXPECT_THROW(MakeBridge(), BridgeError);
-}
-
-TEST_F(DynamixelBridgeTest, CeremoniesGoToTheStartPoseAndParkAtTheSafePoseBeforeTorqueOff) {
-  options_.ceremonies = true;
-  options_.ceremony_speed_rad_s = 3.0;
-  options_.ceremony_min_duration_s = 0.3;
-  Start();
-  RunTicks(10);  // let the servos settle on the last goal
-  const arm_state_t& started = states_.back();
-  for (int j : {kLeftWaist, kLeftShoulder, aloha::JointIndex(Side::kRight, ArmJoint::kElbow)}) {
-    EXPECT_NEAR(started.position[j], Pose()[j], 0.01) << j;
-  }
-  EXPECT_NEAR(rig_.EmulatedJoint(ArmRole::kFollower, Side::kLeft, 6),
-              rig_.robot.gripper.follower_joint_close_rad, 0.01);  // gripper at rest: closed
-  dut_->Stop();
-  for (Side side : {Side::kLeft, Side::kRight}) {
-    for (int j = 0; j < 6; ++j) {
-      EXPECT_NEAR(rig_.EmulatedJoint(ArmRole::kFollower, side, j),
-                  rig_.config.follower.safe_pose[j], 0.03)
-          << j;
-    }
-    for (uint8_t id = 1; id <= 9; ++id) {
-      EXPECT_FALSE(*rig_.chain(ArmRole::kFollower, side)->TorqueEnabled(id));
-    }
-  }
 }
 
 class TeleopTest : public DynamixelBridgeTest {

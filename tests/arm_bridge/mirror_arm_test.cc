@@ -87,5 +87,34 @@ TEST_F(MirrorArmTest, AHardwareFaultStaysLatchedUntilAReboot) {
   EXPECT_TRUE(Arm().active());
 }
 
+// --bus mirror powers the arms up where a rig's rest, in the safe pose; the loop tests give a
+// pose of their own. Leaders exist only for teleop.
+TEST_F(MirrorArmTest, AMirrorRigPowersUpInTheSafePoseOrTheGivenOne) {
+  const MirrorRig follower_only(&config_, &robot_, /*with_leaders=*/false, &clock_);
+  EXPECT_EQ(follower_only.arm(ArmRole::kLeader, aloha::Side::kLeft), nullptr);
+  for (aloha::Side side : {aloha::Side::kLeft, aloha::Side::kRight}) {
+    MirrorArm* arm = follower_only.arm(ArmRole::kFollower, side);
+    ASSERT_NE(arm, nullptr);
+    EXPECT_EQ(arm->name(), ArmName(ArmRole::kFollower, side));
+    ASSERT_TRUE(arm->FinishRead());
+    for (int j = 0; j < aloha::kJointsPerArm; ++j) {
+      EXPECT_NEAR(arm->state().joint_rad[j],
+                  arm->codec().JointFromCommand(j, config_.follower.safe_pose[j]), 1e-9)
+          << j;
+    }
+  }
+  JointVector pose = robot_.start_pose;
+  pose[aloha::JointIndex(aloha::Side::kRight, aloha::ArmJoint::kElbow)] += 0.3;
+  const MirrorRig teleop(&config_, &robot_, /*with_leaders=*/true, &clock_, pose);
+  MirrorArm* leader = teleop.arm(ArmRole::kLeader, aloha::Side::kRight);
+  ASSERT_NE(leader, nullptr);
+  ASSERT_TRUE(leader->FinishRead());
+  const int elbow = static_cast<int>(aloha::ArmJoint::kElbow);
+  EXPECT_NEAR(leader->state().joint_rad[elbow],
+              leader->codec().JointFromCommand(
+                  elbow, pose[aloha::JointIndex(aloha::Side::kRight, aloha::ArmJoint::kElbow)]),
+              1e-9);
+}
+
 }  // namespace
 }  // namespace msact::arm_bridge

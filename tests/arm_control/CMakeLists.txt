@@ -4,6 +4,7 @@ msact_add_test(NAME arm_control_unit_test
     command_auth_test.cc
     command_filter_test.cc
     command_gate_test.cc
+    gate_flags_test.cc
     motion_limiter_test.cc
   LIBS msact_arm_control
   LABELS arm_control)

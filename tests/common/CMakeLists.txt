@@ -11,6 +11,7 @@ msact_add_test(NAME common_unit_test
     channels_test.cc
     robot_spec_test.cc
     seq_tracker_test.cc
+    service_options_test.cc
     statistics_test.cc
   LIBS msact_common LABELS common)
 target_compile_definitions(common_unit_test PRIVATE

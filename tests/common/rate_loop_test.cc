@@ -74,13 +74,14 @@ TEST(RateLoopTest, StartAtAnchorsTheFirstDeadline) {
   EXPECT_EQ(clock.MonotonicNs(), 70'000'000);
 }
 
-TEST(RateLoopTest, RealClockAveragesItsPeriod) {
-  // Real time, but the assertion is on the loop's own averaged statistics with a wide margin,
-  // not on the precision of any single wake-up.
+// On the real clock only what a loaded machine cannot break: a wait never returns early, so 50
+// ticks take at least 49 periods (how late they are is the benchmarks' business).
+TEST(RateLoopTest, OnTheRealClockNoTickComesEarly) {
   RateLoop dut(2000, &DefaultClock());
   dut.Start();
+  const int64_t start_ns = DefaultClock().MonotonicNs();
   for (int i = 0; i < 50; ++i) dut.Wait();
-  EXPECT_NEAR(dut.stats().mean_period_us, 2000, 1000);
+  EXPECT_GE(DefaultClock().MonotonicNs() - start_ns, 49 * 2'000'000);
 }
 
 TEST(RateLoopTest, PercentileByNearestRank) {

@@ -11,6 +11,7 @@
 #include "msact/image_t.hpp"
 #include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
+#include "tests/common/test_messages.h"
 
 namespace msact {
 namespace test_traffic {
@@ -76,21 +77,13 @@ inline std::vector<uint8_t> JpegPixels(ImageCodec* codec, int64_t k, int camera,
 
 inline image_t Frame(ImageCodec* codec, int64_t k, int camera, const std::string& name, int width,
                      int height, bool jpeg, int64_t capture_utime) {
-  image_t image;
-  image.utime = capture_utime;
-  image.seq = k;
-  image.camera_name = name;
-  image.frame_index = k;
-  image.width = width;
-  image.height = height;
+  image_t image = testing::RgbFrame(name, width, height, capture_utime, k);
   if (jpeg) {
     image.data = JpegPixels(codec, k, camera, width, height);
     image.pixel_format = image_t::PIXEL_FORMAT_JPEG;
     image.row_stride = 0;
   } else {
     image.data = Pixels(k, camera, width, height);
-    image.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-    image.row_stride = width * 3;
   }
   image.size = static_cast<int32_t>(image.data.size());
   return image;

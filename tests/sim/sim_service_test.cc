@@ -7,7 +7,6 @@
 #include <chrono>
 #include <limits>
 #include <map>
-#include <thread>
 
 #include "services/common/lcm_node.h"
 #include "services/sim/sim_service.h"
@@ -205,15 +204,19 @@ TEST(SimServiceInProcessTest, TheStopPredicateEndsAnEpisodeAndCutsALockstepWaitS
   EXPECT_EQ(dut.held_ticks(), held_before + 1);
 }
 
+// On a fake clock: each tick takes 30 ms of the 20 ms period (slow rendering, say).
 TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
-  LcmNode node("memq://", "msact-sim");
+  constexpr int64_t kTickNs = 30'000'000;
+  FakeClock clock;
+  LcmNode node("memq://", "msact-sim", &clock);
   std::optional<arm_state_t> state;
   node.Subscribe<arm_state_t>("ALOHA_STATE",
                               [&](const arm_state_t& m, const ReceiveInfo&) { state = m; });
   sim::SimServiceConfig config;
   config.cameras = {};
   config.mode = sim::StepMode::kRealtime;
-  sim::SimService dut(config, RobotConfig::OriginalAloha(), &node, &DefaultClock());
+  sim::SimService dut(config, RobotConfig::OriginalAloha(), &node, &clock);
+  clock.AdvanceNs(kTickNs);
   dut.RunTick();  // nothing to answer yet: held
   const int64_t held_before = dut.held_ticks();
   int answered = 0;
@@ -221,7 +224,7 @@ TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
   for (int t = 0; t < kTicks; ++t) {
     ASSERT_TRUE(state) << "tick " << t;
     arm_command_t command;
-    command.utime = DefaultClock().NowUtime();
+    command.utime = clock.NowUtime();
     command.source = "policy";
     command.observation_utime = state->utime;
     command.observation_seq = state->seq;
@@ -229,7 +232,7 @@ TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
     command.position = state->position;
     command.auth_size = 0;
     node.Publish("ALOHA_COMMAND", &command);
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the tick overran
+    clock.AdvanceNs(kTickNs);  // the tick overran
     answered += dut.RunTick().answered ? 1 : 0;
   }
   EXPECT_EQ(answered, kTicks);
@@ -237,9 +240,10 @@ TEST(SimServiceRealtimeTest, TicksThatOverrunStillTakeTheCommandsThatArrived) {
   const service_heartbeat_t beat = node.MakeHeartbeat();
   std::map<std::string, double> metrics;
   for (int i = 0; i < beat.num_metrics; ++i) metrics[beat.metric_names[i]] = beat.metric_values[i];
-  EXPECT_GE(metrics["tick_overruns"], 20) << "the heartbeat counts the overruns";
-  EXPECT_GT(metrics["tick_rate_hz"], 10);
-  EXPECT_LT(metrics["tick_rate_hz"], 40) << "and reports the rate achieved, not the nominal 50";
+  // The heartbeat's figures are those of its last 1 s window (33 ticks in).
+  EXPECT_GE(metrics["tick_overruns"], 30) << "the heartbeat counts the overruns";
+  EXPECT_NEAR(metrics["tick_rate_hz"], 1e9 / kTickNs, 1.0)
+      << "and reports the rate achieved, not the nominal 50";
 }
 
 }  // namespace

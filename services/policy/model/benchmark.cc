@@ -17,6 +17,7 @@
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/model/synthetic_scene.h"
+#include "services/policy/model/train_step.h"
 
 namespace msact::policy {
 namespace {

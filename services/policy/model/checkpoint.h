@@ -11,6 +11,7 @@
 
 #include "services/policy/model/model_config.h"
 #include "services/policy/model/msact_model.h"
+#include "services/policy/model/train_step.h"
 
 namespace msact::policy {
 

@@ -12,12 +12,13 @@
 
 #include "services/common/checkpoint_dir.h"
 #include "services/common/episode_io.h"
-#include "services/common/line_plot.h"
 #include "services/common/progress.h"
 #include "services/policy/model/checkpoint.h"
 #include "services/policy/model/host_memory.h"
 #include "services/policy/model/msact_model.h"
+#include "services/policy/model/train_step.h"
 #include "services/policy/train/episode_dataset.h"
+#include "services/policy/train/training_log.h"
 
 namespace msact::policy {
 namespace {
@@ -26,7 +27,6 @@ namespace fs = std::filesystem;
 
 constexpr uint64_t kValidationSalt = 0x5eed5a17ULL;
 constexpr uint64_t kTorchSeedSalt = 0x70c4ULL;
-constexpr char kMetricsHeader[] = "step,split,total,reconstruction,kl,attention,elapsed_s";
 
 TrainingBatch ToDevice(const TrainingBatch& batch, const torch::Device& device) {
   if (device.is_cpu()) return batch;
@@ -50,47 +50,6 @@ std::string RunJson(const TrainConfig& c) {
   return s.str();
 }
 
-// Plots every row of metrics.csv (so a resumed run's picture covers the whole history).
-void PlotMetrics(const fs::path& csv, const fs::path& png) {
-  std::ifstream in(csv);
-  std::string line;
-  std::getline(in, line);  // header
-  LineSeries train_total{"train total", {}, {}}, train_rec{"train L_rec", {}, {}},
-      train_att{"train L_att", {}, {}}, val_total{"val total", {}, {}};
-  while (std::getline(in, line)) {
-    std::stringstream fields(line);
-    std::string step, split, total, rec, kl, att;
-    std::getline(fields, step, ',');
-    std::getline(fields, split, ',');
-    std::getline(fields, total, ',');
-    std::getline(fields, rec, ',');
-    std::getline(fields, kl, ',');
-    std::getline(fields, att, ',');
-    if (step.empty() || total.empty()) continue;
-    const double s = std::stod(step);
-    if (split == "train") {
-      train_total.x.push_back(s);
-      train_total.y.push_back(std::stod(total));
-      train_rec.x.push_back(s);
-      train_rec.y.push_back(std::stod(rec));
-      train_att.x.push_back(s);
-      train_att.y.push_back(std::stod(att));
-    } else {
-      val_total.x.push_back(s);
-      val_total.y.push_back(std::stod(total));
-    }
-  }
-  WriteLinePlotPng(png.string(), {train_total, train_rec, train_att, val_total},
-                   {"training losses", "step", true, 0, 0, false, {}});
-}
-
-void AppendRow(std::ofstream* csv, int64_t step, const char* split, const LossValues& v,
-               double elapsed_s) {
-  *csv << step << ',' << split << ',' << v.total << ',' << v.reconstruction << ',' << v.kl << ','
-       << v.attention << ',' << elapsed_s << '\n';
-  csv->flush();
-}
-
 LossValues Validate(MsactModel& model, const std::vector<TrainingBatch>& batches,
                     const torch::Device& device, Precision precision) {
   LossValues mean;
@@ -111,28 +70,27 @@ LossValues Validate(MsactModel& model, const std::vector<TrainingBatch>& batches
   return mean;
 }
 
-}  // namespace
+// What a run trains: the model and optimizer from the checkpoint when resuming (its settings
+// win over the flags), else from the flags, with the image size of the episodes when the flags
+// leave it open.
+struct TrainingRun {
+  ModelConfig config;
+  MsactModel model{nullptr};
+  std::unique_ptr<torch::optim::AdamW> optimizer;
+  int64_t start_step = 0;
+  uint64_t seed = 0;
+  std::optional<NormStats> resumed_stats;  ///< the resumed checkpoint's; unset for a new run
+};
 
-TrainSummary Train(const TrainConfig& config) {
-  if (config.steps < 1 || config.batch_size < 1 || config.threads < 1 ||
-      config.checkpoint_interval < 1 || config.validation_interval < 1 || config.log_interval < 1) {
-    throw PolicyConfigError("train: steps, batch, threads and intervals must be positive");
-  }
-  if (config.output_dir.empty()) throw PolicyConfigError("train: --output is required");
-  torch::set_num_threads(config.threads);
-  const torch::Device device(config.device);
-  if (device.is_cuda() && !torch::cuda::is_available()) {
-    throw PolicyConfigError("train: --device " + config.device + " but CUDA is not available");
-  }
-  const fs::path out_dir(config.output_dir);
-  fs::create_directories(out_dir / "checkpoints");
-
-  // The model: from the checkpoint when resuming, else from the flags and the data.
-  ModelConfig model_config = config.model;
+TrainingRun SetUpRun(const TrainConfig& config, const torch::Device& device) {
+  TrainingRun run;
+  ModelConfig& model_config = run.config;
+  model_config = config.model;
   std::optional<LoadedCheckpoint> resumed;
   if (!config.resume_from.empty()) {
     resumed = LoadCheckpoint(config.resume_from, device);
     model_config = resumed->config;
+    run.resumed_stats = resumed->stats;
     spdlog::info("resuming from {} (variant {}; model settings come from the checkpoint)",
                  config.resume_from, ToString(model_config.variant));
   } else if (model_config.image_height_px == 0 || model_config.image_width_px == 0) {
@@ -153,7 +111,8 @@ TrainSummary Train(const TrainConfig& config) {
   // LibTorch seeds its default generator from the OS: without this a run's initial weights,
   // and so its whole result, would differ from process to process.
   torch::manual_seed(config.seed);
-  MsactModel model = resumed ? resumed->model : MsactModel(model_config);
+  run.model = resumed ? resumed->model : MsactModel(model_config);
+  MsactModel& model = run.model;
   if (!resumed) {
     if (config.resnet18_weights.empty()) {
       spdlog::warn(
@@ -167,23 +126,46 @@ TrainSummary Train(const TrainConfig& config) {
   }
   model->to(device);
   model->train();
-  auto optimizer =
+  run.optimizer =
       MakeOptimizer(model, LearningRates{config.lr, config.backbone_lr, config.attention_lr},
                     config.weight_decay);
-  int64_t start_step = 0;
-  uint64_t seed = config.seed;
+  run.seed = config.seed;
   if (resumed) {
-    const TrainingState state = LoadTrainingState(config.resume_from, optimizer.get());
-    start_step = state.step;
-    seed = state.seed;
+    const TrainingState state = LoadTrainingState(config.resume_from, run.optimizer.get());
+    run.start_step = state.step;
+    run.seed = state.seed;
   }
+  return run;
+}
+
+}  // namespace
+
+TrainSummary Train(const TrainConfig& config) {
+  if (config.steps < 1 || config.batch_size < 1 || config.threads < 1 ||
+      config.checkpoint_interval < 1 || config.validation_interval < 1 || config.log_interval < 1) {
+    throw PolicyConfigError("train: steps, batch, threads and intervals must be positive");
+  }
+  if (config.output_dir.empty()) throw PolicyConfigError("train: --output is required");
+  torch::set_num_threads(config.threads);
+  const torch::Device device(config.device);
+  if (device.is_cuda() && !torch::cuda::is_available()) {
+    throw PolicyConfigError("train: --device " + config.device + " but CUDA is not available");
+  }
+  const fs::path out_dir(config.output_dir);
+  fs::create_directories(out_dir / "checkpoints");
+
+  TrainingRun run = SetUpRun(config, device);
+  const ModelConfig& model_config = run.config;
+  MsactModel& model = run.model;
+  const int64_t start_step = run.start_step;
+  const uint64_t seed = run.seed;
 
   spdlog::info("loading episodes from {} (caching {} attention camera(s) at {}x{})",
                config.episode_dir, model_config.num_attention_cameras(),
                model_config.attention_image_height_px, model_config.attention_image_width_px);
   EpisodeDataset dataset(config.episode_dir, model_config, config.validation_fraction, seed,
                          config.frame_cache_mb);
-  if (resumed) dataset.UseNormStats(resumed->stats);
+  if (run.resumed_stats) dataset.UseNormStats(*run.resumed_stats);
   spdlog::info("{} training / {} validation episodes, {} ticks; variant {}, cameras {}, {}x{}",
                dataset.num_episodes(Split::kTrain), dataset.num_episodes(Split::kValidation),
                dataset.num_ticks(), ToString(model_config.variant),
@@ -199,15 +181,11 @@ TrainSummary Train(const TrainConfig& config) {
     spdlog::warn("no validation episodes (a single episode): validation is skipped");
   }
 
-  const fs::path csv_path = out_dir / "metrics.csv";
-  const bool append = resumed && fs::exists(csv_path);
-  std::ofstream csv(csv_path, append ? std::ios::app : std::ios::trunc);
-  if (!append) csv << kMetricsHeader << '\n';
-  const fs::path png_path = out_dir / "loss_curve.png";
+  TrainingLog log(out_dir, /*append=*/run.resumed_stats.has_value());
 
   TrainingState state{start_step, seed, RunJson(config)};
   auto save = [&](const fs::path& dir) {
-    SaveCheckpoint(dir.string(), model, dataset.norm_stats(), optimizer.get(), &state);
+    SaveCheckpoint(dir.string(), model, dataset.norm_stats(), run.optimizer.get(), &state);
   };
 
   TrainSummary summary;
@@ -218,8 +196,6 @@ TrainSummary Train(const TrainConfig& config) {
   auto elapsed_s = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   };
-  LossValues window;
-  int64_t window_count = 0;
   double wait_s = 0;  // waiting for the prefetcher, over this call's steps
   char suffix[200] = "";
   for (int64_t step = start_step; step < config.steps; ++step) {
@@ -231,39 +207,30 @@ TrainSummary Train(const TrainConfig& config) {
     LossValues v;
     {
       const AutocastScope autocast(config.precision, device);
-      v = TrainStep(model, *optimizer, batch.input, batch.targets);
+      v = TrainStep(model, *run.optimizer, batch.input, batch.targets);
     }
-    window.total += v.total;
-    window.reconstruction += v.reconstruction;
-    window.kl += v.kl;
-    window.attention += v.attention;
-    ++window_count;
+    log.AddStep(v);
     const int64_t done = step + 1;
     state.step = done;
     if (done % config.log_interval == 0 || done == config.steps) {
-      const double n = static_cast<double>(window_count);
-      const LossValues mean{window.total / n, window.reconstruction / n, window.kl / n,
-                            window.attention / n};
-      AppendRow(&csv, done, "train", mean, elapsed_s());
+      const LossValues mean = log.WriteTrainRow(done, elapsed_s());
       summary.final_train_loss = mean.total;
       std::snprintf(suffix, sizeof(suffix),
                     "loss %.4f (rec %.4f kl %.4f att %.4f) data wait %.1f%% peak %.1f GiB",
                     mean.total, mean.reconstruction, mean.kl, mean.attention,
                     100.0 * wait_s / std::max(elapsed_s(), 1e-9), PeakResidentMemoryMb() / 1024.0);
-      window = LossValues();
-      window_count = 0;
     }
     if (!validation.empty() && (done % config.validation_interval == 0 || done == config.steps)) {
       const LossValues val = Validate(model, validation, device, config.precision);
-      AppendRow(&csv, done, "val", val, elapsed_s());
+      log.WriteValidationRow(done, val, elapsed_s());
       summary.final_validation_loss = val.total;
       spdlog::info("step {}: validation total {:.4f} (rec {:.4f}, att {:.4f})", done, val.total,
                    val.reconstruction, val.attention);
-      PlotMetrics(csv_path, png_path);
+      log.Plot();
     }
     if (done % config.checkpoint_interval == 0 && done != config.steps) {
       save(out_dir / "checkpoints" / CheckpointDirName(done));
-      PlotMetrics(csv_path, png_path);
+      log.Plot();
     }
     progress.Update(done - start_step, suffix);
   }
@@ -275,9 +242,9 @@ TrainSummary Train(const TrainConfig& config) {
   summary.peak_resident_mb = PeakResidentMemoryMb();
   summary.final_checkpoint = (out_dir / "final").string();
   save(summary.final_checkpoint);
-  PlotMetrics(csv_path, png_path);
+  log.Plot();
   spdlog::info("done: {} steps, checkpoint {}, metrics {}, curve {}", summary.steps_done,
-               summary.final_checkpoint, csv_path.string(), png_path.string());
+               summary.final_checkpoint, log.csv_path().string(), log.png_path().string());
   spdlog::info(
       "{:.3f} steps/s ({}), {:.1f}% of the time waiting for batches, peak resident "
       "memory {:.0f} MiB",

@@ -16,3 +16,8 @@ if(TARGET msact-policy AND TARGET msact-sim)
     MSACT_POLICY_BINARY="$<TARGET_FILE:msact-policy>")
   add_dependencies(policy_e2e_test msact-sim msact-policy)
 endif()
+
+if(TARGET msact_policy_engine)
+  msact_add_test(NAME policy_engine_test SOURCES policy_engine_test.cc
+                 LIBS msact_policy_engine msact_policy_model LABELS policy)
+endif()

@@ -52,7 +52,7 @@ class PolicyServiceTest : public ::testing::Test {
   void Start(AnswerMode mode) {
     PolicyServiceConfig config;
     config.answer = mode;
-    dut_ = std::make_unique<PolicyService>(config, &backend_, &node_, &DefaultClock());
+    dut_ = std::make_unique<PolicyService>(config, &backend_, &node_, &service_clock_);
     node_.Subscribe<arm_command_t>(
         "ALOHA_COMMAND",
         [this](const arm_command_t& m, const ReceiveInfo&) { commands_.push_back(m); });
@@ -106,6 +106,9 @@ class PolicyServiceTest : public ::testing::Test {
     });
   }
 
+  // The service's clock: its time moves only when a test moves it. The inference worker and
+  // the polling deadlines run in real time.
+  FakeClock service_clock_;
   LcmNode node_{"memq://", "policy-test"};
   FakeBackend backend_;
   std::unique_ptr<PolicyService> dut_;
@@ -187,7 +190,7 @@ TEST_F(PolicyServiceTest, FollowsOneStatePublisherAndTakesOverWhenItStops) {
   EXPECT_EQ(commands_.size(), 19u) << "every tick of the followed publisher after the first";
   for (const auto& c : commands_) EXPECT_GE(c.observation_seq, 1000);
 
-  std::this_thread::sleep_for(std::chrono::milliseconds(250));  // the followed publisher stopped
+  service_clock_.AdvanceNs(250'000'000);  // the followed publisher stopped
   for (int64_t k = 20; k < 30; ++k) {
     PublishTick(k, true, other_utime + k * 20'000);
     dut_->Poll(0);

@@ -2,27 +2,12 @@
 
 #include <gtest/gtest.h>
 
-#include "services/policy/model/synthetic_scene.h"
+#include "tests/policy/model/tiny_model.h"
 
 namespace msact::policy {
 namespace {
 
 constexpr int kBatch = 2;
-
-ModelConfig TinyConfig(Variant variant, int num_cameras) {
-  const std::vector<std::string> cameras{"top", "front", "left_wrist", "right_wrist"};
-  SyntheticSceneConfig scene;
-  scene.height_px = 64;
-  scene.width_px = 96;
-  ModelConfig c = SmallSyntheticModelConfig(variant, scene);
-  c.camera_names.assign(cameras.begin(), cameras.begin() + num_cameras);
-  c.attention_camera_names = DefaultAttentionCameras(c.camera_names);
-  c.num_joints = 5;
-  c.chunk_size = 6;
-  c.num_points = 3;
-  c.dropout = 0.0;
-  return c;
-}
 
 ModelInput RandomInput(const ModelConfig& c) {
   ModelInput input;
@@ -56,45 +41,6 @@ class MsactModelTest : public ::testing::Test {
     torch::manual_seed(3);
   }
 };
-
-TEST_F(MsactModelTest, SoftArgmaxIsExactOnOneHotMaps) {
-  torch::Tensor maps = torch::zeros({2, 3, 5, 7});
-  maps.index_put_({0, 0, 3, 5}, 1.0);
-  maps.index_put_({0, 1, 0, 0}, 1.0);
-  maps.index_put_({0, 2, 4, 6}, 1.0);
-  maps.index_put_({1, 0, 2, 1}, 1.0);
-  maps.index_put_({1, 1, 4, 0}, 1.0);
-  maps.index_put_({1, 2, 1, 3}, 1.0);
-  const torch::Tensor dut = SoftArgmax2d(maps, 0.001);
-  const torch::Tensor expected = torch::tensor({5 / 6.0, 3 / 4.0, 0.0, 0.0, 1.0, 1.0,  //
-                                                1 / 6.0, 2 / 4.0, 0.0, 1.0, 3 / 6.0, 1 / 4.0})
-                                     .view({2, 3, 2})
-                                     .to(torch::kFloat32);
-  EXPECT_TRUE(torch::equal(dut, expected)) << dut;
-  // Huge logits stay finite: the softmax is max-subtracted.
-  EXPECT_TRUE(torch::isfinite(SoftArgmax2d(maps * 1e4, 0.001)).all().item<bool>());
-}
-
-TEST_F(MsactModelTest, SoftArgmaxIsDifferentiable) {
-  const torch::Tensor maps = torch::randn({1, 2, 4, 5}, torch::kFloat64).set_requires_grad(true);
-  const torch::Tensor weights = torch::randn({1, 2, 2}, torch::kFloat64);
-  (SoftArgmax2d(maps, 0.5) * weights).sum().backward();
-  const torch::Tensor grad = maps.grad();
-  ASSERT_TRUE(grad.defined());
-  // Compare with central differences at every pixel.
-  constexpr double kStep = 1e-6;
-  torch::NoGradGuard no_grad;
-  for (int64_t i = 0; i < maps.numel(); ++i) {
-    torch::Tensor plus = maps.detach().clone(), minus = maps.detach().clone();
-    plus.view(-1)[i] += kStep;
-    minus.view(-1)[i] -= kStep;
-    const double numeric =
-        ((SoftArgmax2d(plus, 0.5) * weights).sum() - (SoftArgmax2d(minus, 0.5) * weights).sum())
-            .item<double>() /
-        (2 * kStep);
-    EXPECT_NEAR(grad.view(-1)[i].item<double>(), numeric, 1e-6) << "pixel " << i;
-  }
-}
 
 // The attention module runs a few frames through im2col + BLAS and a large batch through
 // oneDNN in channels-last (ForwardSmallConv): both must give the same points. In eval mode the
@@ -309,40 +255,6 @@ TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {
   const ModelOutput b = dut->Forward(input, &targets);  // eval mode: z = 0 regardless
   EXPECT_TRUE(torch::equal(a.actions, b.actions));
   EXPECT_FALSE(b.mu.defined());
-}
-
-TEST_F(MsactModelTest, BackboneFreezesStemAndLayer1LikeAct) {
-  MsactModel dut(TinyConfig(Variant::kAct, 1));
-  for (const auto& item : dut->backbone()->named_parameters()) {
-    const bool frozen = item.key().rfind("conv1", 0) == 0 || item.key().rfind("layer1", 0) == 0;
-    EXPECT_EQ(item.value().requires_grad(), !frozen) << item.key();
-  }
-}
-
-TEST_F(MsactModelTest, OptimizerGivesBackboneAndAttentionTheirOwnLearningRates) {
-  MsactModel dut(TinyConfig(Variant::kMsact, 1));
-  const auto optimizer = MakeOptimizer(dut, LearningRates{1e-3, 2e-3, 3e-3}, 1e-4);
-  const auto& groups = optimizer->param_groups();
-  ASSERT_EQ(groups.size(), 3u);
-  size_t backbone = 0, attention = 0, trainable = 0;
-  for (const auto& item : dut->named_parameters()) {
-    if (!item.value().requires_grad()) continue;
-    ++trainable;
-    backbone += item.key().rfind("backbone.", 0) == 0 ? 1 : 0;
-    attention += item.key().rfind("attention.", 0) == 0 ? 1 : 0;
-  }
-  EXPECT_GT(backbone, 0u);
-  EXPECT_GT(attention, 0u);
-  EXPECT_EQ(groups[1].params().size(), backbone);
-  EXPECT_EQ(groups[2].params().size(), attention);
-  EXPECT_EQ(groups[0].params().size() + backbone + attention, trainable);
-  const double rates[3] = {1e-3, 2e-3, 3e-3};
-  for (size_t g = 0; g < 3; ++g) {
-    EXPECT_DOUBLE_EQ(static_cast<const torch::optim::AdamWOptions&>(groups[g].options()).lr(),
-                     rates[g]);
-  }
-  MsactModel act(TinyConfig(Variant::kAct, 1));
-  EXPECT_EQ(MakeOptimizer(act, LearningRates{}, 1e-4)->param_groups().size(), 2u);
 }
 
 }  // namespace

@@ -1,0 +1,147 @@
+#include "services/policy/model/spatial_attention.h"
+
+#include <cmath>
+#include <vector>
+
+namespace msact::policy {
+namespace {
+
+namespace F = torch::nn::functional;
+
+torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
+  return torch::nn::Sequential(
+      torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(stride).padding(1)),
+      torch::nn::BatchNorm2d(out), torch::nn::ReLU());
+}
+
+// On CPU, torch::nn::Conv2d runs through oneDNN, which spends far longer re-laying-out the few
+// channels of the attention module's convolutions (3 to 128, at 120x160) than computing them
+// for a few frames: one MSA pass over one frame took 18 ms that way and 3-4 ms through ATen's
+// im2col + BLAS convolution. Over the hundreds of frames of the L_att targets it is the other
+// way round: ATen's convolution runs its backward frame by frame through small products
+// (5.6 s of a 12 s MSA forward + backward over 800 frames), while oneDNN's is batched. So on CPU
+// a few frames go through im2col + BLAS and a large batch through oneDNN (same weights, same
+// arithmetic up to summation order, differentiable). Elsewhere (CUDA) the module's own forward.
+constexpr int64_t kOneDnnMinFrames = 64;
+
+torch::Tensor ForwardSmallConv(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
+  if (!x.is_cpu() || x.size(0) >= kOneDnnMinFrames) return conv.forward(x);
+  const auto& o = conv.options;
+  // Every convolution here pads by half its (odd) kernel.
+  const int64_t pad_h = (*o.kernel_size())[0] / 2, pad_w = (*o.kernel_size())[1] / 2;
+  return at::thnn_conv2d(x, conv.weight, *o.kernel_size(),
+                         conv.bias.defined() ? c10::optional<torch::Tensor>(conv.bias)
+                                             : c10::optional<torch::Tensor>(),
+                         *o.stride(), {pad_h, pad_w});
+}
+
+// One MSA/SA stage (a ConvBnRelu Sequential) through ForwardSmallConv.
+torch::Tensor ForwardStage(torch::nn::Sequential& stage, const torch::Tensor& x) {
+  auto& conv = *std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(stage->ptr(0));
+  auto& norm = *std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(stage->ptr(1));
+  return torch::relu(norm.forward(ForwardSmallConv(conv, x)));
+}
+
+}  // namespace
+
+torch::Tensor SoftArgmax2d(const torch::Tensor& maps, double temperature) {
+  return ExpectedPixelCoordinates(maps * (1.0 / temperature));
+}
+
+torch::Tensor ExpectedPixelCoordinates(const torch::Tensor& logits) {
+  TORCH_CHECK(logits.dim() == 4 && logits.size(2) >= 2 && logits.size(3) >= 2,
+              "soft-argmax needs (B, C, H, W) maps with H, W >= 2, got ", logits.sizes());
+  const int64_t b = logits.size(0), c = logits.size(1), h = logits.size(2), w = logits.size(3);
+  // torch::softmax subtracts the maximum before exponentiating: stable at T = 0.001.
+  const torch::Tensor prob = torch::softmax(logits.reshape({b, c, h * w}), -1);
+  // The expectation as one (B*C, HW) x (HW, 2) product reads the probabilities once, where
+  // separate row and column sums read them twice and allocate partial sums.
+  const auto options = logits.options();
+  const torch::Tensor xs = torch::linspace(0.0, 1.0, w, options).repeat({h});
+  const torch::Tensor ys = torch::linspace(0.0, 1.0, h, options).repeat_interleave(w);
+  return torch::matmul(prob, torch::stack({xs, ys}, 1));
+}
+
+SpatialAttentionImpl::SpatialAttentionImpl(const ModelConfig& c)
+    : variant_(c.variant), temperature_(c.softmax_temperature), query_resize_(c.query_resize) {
+  if (variant_ == Variant::kAct) {
+    throw PolicyConfigError("SpatialAttention needs variant sa or msact");
+  }
+  int64_t in = 3;
+  for (int s = 0; s < 3; ++s) {
+    const int64_t out = c.attention_stage_channels[s];
+    stages_.push_back(register_module("stage" + std::to_string(s + 1),
+                                      ConvBnRelu(in, out, c.attention_stage_stride)));
+    // MSA projects every stage to a Query; SA uses the last stage only.
+    if (variant_ == Variant::kMsact || s == 2) {
+      query_projs_.push_back(
+          register_module("query_proj" + std::to_string(s + 1),
+                          torch::nn::Conv2d(torch::nn::Conv2dOptions(out, c.num_points, 1))));
+    }
+    in = out;
+  }
+  if (variant_ == Variant::kMsact) {
+    key_proj_ = register_module("key_proj",
+                                torch::nn::Conv2d(torch::nn::Conv2dOptions(3, c.num_points, 1)));
+  }
+  fuse_norm_ = register_module("fuse_norm", torch::nn::BatchNorm2d(c.num_points));
+}
+
+torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
+  std::vector<torch::Tensor> stage_out;
+  // oneDNN (large batches, see ForwardSmallConv) works in channels-last natively; given
+  // channels-first it reorders every input and gradient.
+  const torch::Tensor input = images.is_cpu() && images.size(0) >= kOneDnnMinFrames
+                                  ? images.contiguous(at::MemoryFormat::ChannelsLast)
+                                  : images;
+  torch::Tensor x = input;
+  for (auto& stage : stages_) {
+    x = ForwardStage(stage, x);
+    stage_out.push_back(x);
+  }
+  if (variant_ == Variant::kSa) return ForwardSmallConv(*query_projs_[0], stage_out.back());
+
+  // mean_s(Query_s * Key) / sqrt(HW) = Key * (sum_s Query_s) * scale: the same map with one
+  // full-resolution product instead of three, and fewer full-resolution tensors kept for the
+  // backward pass (the L_att targets run this over B x K frames).
+  const int64_t h = images.size(2), w = images.size(3);
+  torch::Tensor query_sum;
+  for (size_t s = 0; s < stage_out.size(); ++s) {
+    torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]);
+    if (query.size(2) != h || query.size(3) != w) {
+      auto options = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w});
+      if (query_resize_ == QueryResize::kBilinear) {
+        options.mode(torch::kBilinear).align_corners(true);
+      } else {
+        options.mode(torch::kNearest);
+      }
+      query = F::interpolate(query, options);
+    }
+    query_sum = s == 0 ? query : query_sum + query;
+  }
+  const double scale = 1.0 / (static_cast<double>(stage_out.size()) * std::sqrt(h * w));
+  return ForwardSmallConv(*key_proj_, input) * query_sum.mul_(scale);
+}
+
+torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
+  return fuse_norm_(PreNormMap(images));
+}
+
+torch::Tensor SpatialAttentionImpl::forward(const torch::Tensor& images) {
+  // BatchNorm2d then the soft-argmax's division by T, with 1/T folded into the normalisation's
+  // affine weight and bias: the same values and gradients, one full-resolution pass less.
+  torch::nn::BatchNorm2dImpl& norm = *fuse_norm_;
+  if (norm.is_training()) norm.num_batches_tracked += 1;
+  const double inverse_t = 1.0 / temperature_;
+  const torch::Tensor logits =
+      F::batch_norm(PreNormMap(images), norm.running_mean, norm.running_var,
+                    F::BatchNormFuncOptions()
+                        .weight(norm.weight * inverse_t)
+                        .bias(norm.bias * inverse_t)
+                        .training(norm.is_training())
+                        .momentum(norm.options.momentum())
+                        .eps(norm.options.eps()));
+  return ExpectedPixelCoordinates(logits);
+}
+
+}  // namespace msact::policy
