@@ -54,10 +54,11 @@ void ProgressBar::Update(int64_t done, const std::string& suffix) {
     if (since_s < 0.1) return;
     std::fprintf(out_, "\r\033[K%s", Line(done, suffix).c_str());
   } else {
-    if (last_print_ns_ != 0 && since_s < min_interval_s_) return;
+    if (printed_ && since_s < min_interval_s_) return;
     std::fprintf(out_, "%s\n", Line(done, suffix).c_str());
   }
   std::fflush(out_);
+  printed_ = true;
   last_print_ns_ = now;
 }
 

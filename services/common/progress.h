@@ -34,6 +34,7 @@ class ProgressBar {
   double min_interval_s_;
   bool tty_;
   int64_t start_ns_;
+  bool printed_ = false;  // a monotonic clock may start at 0: no time marks "never"
   int64_t last_print_ns_ = 0;
   int64_t done_ = 0;
 };

@@ -7,8 +7,11 @@ msact_add_test(NAME common_unit_test
     lcm_messages_test.cc
     lcm_node_test.cc
     message_validation_test.cc
+    progress_test.cc
     rate_loop_test.cc
     channels_test.cc
+    checkpoint_dir_test.cc
+    heartbeat_state_test.cc
     robot_spec_test.cc
     seq_tracker_test.cc
     service_options_test.cc

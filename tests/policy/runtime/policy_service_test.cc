@@ -5,7 +5,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <thread>
+#include <condition_variable>
+#include <mutex>
 
 #include "msact/action_chunk_t.hpp"
 #include "msact/arm_command_t.hpp"
@@ -21,7 +22,13 @@ constexpr int kJoints = 14;
 class FakeBackend final : public PolicyBackend {
  public:
   InferenceResult Infer(const Observation& observation) override {
-    if (delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    {
+      // A gated backend finishes an inference only when the test releases one: "slow" in
+      // ticks, not in wall-clock time.
+      std::unique_lock<std::mutex> lock(gate_mutex_);
+      gate_open_.wait(lock, [this] { return !gated_ || releases_ > 0; });
+      if (gated_) --releases_;
+    }
     InferenceResult r;
     r.num_steps = steps;
     r.num_joints = kJoints;
@@ -39,12 +46,31 @@ class FakeBackend final : public PolicyBackend {
   int num_points() const override { return 2; }
   std::string variant() const override { return "fake"; }
   std::string device() const override { return "cpu"; }
-  int delay_ms = 0;
+  void Gate() {
+    std::lock_guard<std::mutex> lock(gate_mutex_);
+    gated_ = true;
+  }
+  /// Lets one inference finish.
+  void Release() {
+    std::lock_guard<std::mutex> lock(gate_mutex_);
+    ++releases_;
+    gate_open_.notify_all();
+  }
+  /// Lets every inference finish from now on (before the service joins its worker).
+  void Open() {
+    std::lock_guard<std::mutex> lock(gate_mutex_);
+    gated_ = false;
+    gate_open_.notify_all();
+  }
   int steps = kSteps;  ///< chunk length K
   std::atomic<int> calls{0};
 
  private:
   std::vector<std::string> cameras_{"top"};
+  std::mutex gate_mutex_;
+  std::condition_variable gate_open_;
+  bool gated_ = false;
+  int releases_ = 0;
 };
 
 class PolicyServiceTest : public ::testing::Test {
@@ -134,23 +160,33 @@ TEST_F(PolicyServiceTest, WaitModeAnswersEveryTickWithItsOwnObservation) {
   EXPECT_EQ(chunks_.back().num_steps, kSteps);
 }
 
-TEST_F(PolicyServiceTest, SlowInferenceStillAnswersEveryTickInRealTime) {
-  backend_.delay_ms = 70;  // 3.5 ticks per inference
-  backend_.steps = 20;     // a chunk outlasts two inferences, as K = 100 does on a real rig
+// An inference that takes four ticks (the gated backend finishes one per four states): every
+// tick after the first chunk is still answered from the chunk in hand, and the observations
+// that arrived while the backend was busy are dropped for the newest.
+TEST_F(PolicyServiceTest, SlowInferenceStillAnswersEveryTick) {
+  backend_.Gate();
+  backend_.steps = 20;  // a chunk outlasts several inferences, as K = 100 does on a real rig
   Start(AnswerMode::kImmediate);
-  for (int64_t seq = 0; seq < 30; ++seq) {
+  constexpr int64_t kTicks = 30, kTicksPerInference = 4;
+  for (int64_t seq = 0; seq < kTicks; ++seq) {
     PublishTick(seq);
-    const auto tick_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
-    while (std::chrono::steady_clock::now() < tick_end) dut_->Poll(2);
+    dut_->Poll(0);
+    if (seq % kTicksPerInference == kTicksPerInference - 1) {
+      const int64_t before = dut_->inferences();
+      backend_.Release();
+      ASSERT_TRUE(PollUntil([&] { return dut_->inferences() > before; })) << "tick " << seq;
+    }
   }
-  PollUntil([] { return false; });  // let the last inference finish (bounded)
-  ASSERT_GE(commands_.size(), 20u);
+  backend_.Open();
+  ASSERT_FALSE(commands_.empty());
+  EXPECT_LE(commands_.front().observation_seq, kTicksPerInference) << "from the first chunk on";
+  EXPECT_EQ(commands_.back().observation_seq, kTicks - 1);
   for (size_t i = 1; i < commands_.size(); ++i) {
     EXPECT_EQ(commands_[i].observation_seq, commands_[i - 1].observation_seq + 1)
         << "a tick went unanswered after the first chunk";
   }
+  EXPECT_EQ(dut_->inferences(), kTicks / kTicksPerInference);
   EXPECT_GT(dut_->observations_dropped(), 0);
-  EXPECT_LT(dut_->inferences(), 15);
 }
 
 TEST_F(PolicyServiceTest, StaleCameraStopsCommandsUntilItReturns) {
