@@ -6,9 +6,9 @@
 #include <gtest/gtest.h>
 #include <poll.h>
 
-#include <condition_variable>
-#include <mutex>
 #include <stdexcept>
+
+#include "tests/policy/runtime/inference_gate.h"
 
 namespace msact::policy {
 namespace {
@@ -17,11 +17,7 @@ namespace {
 class GatedBackend final : public PolicyBackend {
  public:
   InferenceResult Infer(const Observation& observation) override {
-    std::unique_lock<std::mutex> lock(mutex_);
-    started_.push_back(observation.state_seq);
-    changed_.notify_all();
-    changed_.wait(lock, [&] { return releases_ > 0; });
-    --releases_;
+    gate_.Pass(observation.state_seq);
     if (observation.state_seq < 0) throw std::invalid_argument("undecodable frame");
     InferenceResult result;
     result.num_steps = 1;
@@ -29,20 +25,10 @@ class GatedBackend final : public PolicyBackend {
     result.actions = {static_cast<double>(observation.state_seq)};
     return result;
   }
-  void Release() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++releases_;
-    changed_.notify_all();
-  }
+  void Release() { gate_.Release(); }
   /// Waits until Infer() has started `n` times.
-  void WaitForStarts(size_t n) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return started_.size() >= n; });
-  }
-  std::vector<int64_t> started() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return started_;
-  }
+  void WaitForStarts(size_t n) { gate_.WaitForStarts(n); }
+  std::vector<int64_t> started() { return gate_.started(); }
   const std::vector<std::string>& camera_names() const override { return cameras_; }
   const std::vector<std::string>& attention_camera_names() const override { return cameras_; }
   int num_joints() const override { return 1; }
@@ -51,10 +37,7 @@ class GatedBackend final : public PolicyBackend {
   std::string device() const override { return "cpu"; }
 
  private:
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::vector<int64_t> started_;
-  int releases_ = 0;
+  InferenceGate gate_{/*closed=*/true};
   std::vector<std::string> cameras_;
 };
 

@@ -5,12 +5,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
-#include <mutex>
 
 #include "msact/action_chunk_t.hpp"
 #include "msact/arm_command_t.hpp"
 #include "msact/attention_points_t.hpp"
+#include "tests/policy/runtime/inference_gate.h"
 
 namespace msact::policy {
 namespace {
@@ -22,13 +21,7 @@ constexpr int kJoints = 14;
 class FakeBackend final : public PolicyBackend {
  public:
   InferenceResult Infer(const Observation& observation) override {
-    {
-      // A gated backend finishes an inference only when the test releases one: "slow" in
-      // ticks, not in wall-clock time.
-      std::unique_lock<std::mutex> lock(gate_mutex_);
-      gate_open_.wait(lock, [this] { return !gated_ || releases_ > 0; });
-      if (gated_) --releases_;
-    }
+    gate.Pass(observation.state_seq);  // open unless a test closes it
     InferenceResult r;
     r.num_steps = steps;
     r.num_joints = kJoints;
@@ -46,31 +39,14 @@ class FakeBackend final : public PolicyBackend {
   int num_points() const override { return 2; }
   std::string variant() const override { return "fake"; }
   std::string device() const override { return "cpu"; }
-  void Gate() {
-    std::lock_guard<std::mutex> lock(gate_mutex_);
-    gated_ = true;
-  }
-  /// Lets one inference finish.
-  void Release() {
-    std::lock_guard<std::mutex> lock(gate_mutex_);
-    ++releases_;
-    gate_open_.notify_all();
-  }
-  /// Lets every inference finish from now on (before the service joins its worker).
-  void Open() {
-    std::lock_guard<std::mutex> lock(gate_mutex_);
-    gated_ = false;
-    gate_open_.notify_all();
-  }
+  /// Closed by a test, it finishes an inference only when the test releases one: "slow" in
+  /// ticks, not in wall-clock time.
+  InferenceGate gate{/*closed=*/false};
   int steps = kSteps;  ///< chunk length K
   std::atomic<int> calls{0};
 
  private:
   std::vector<std::string> cameras_{"top"};
-  std::mutex gate_mutex_;
-  std::condition_variable gate_open_;
-  bool gated_ = false;
-  int releases_ = 0;
 };
 
 class PolicyServiceTest : public ::testing::Test {
@@ -164,7 +140,7 @@ TEST_F(PolicyServiceTest, WaitModeAnswersEveryTickWithItsOwnObservation) {
 // tick after the first chunk is still answered from the chunk in hand, and the observations
 // that arrived while the backend was busy are dropped for the newest.
 TEST_F(PolicyServiceTest, SlowInferenceStillAnswersEveryTick) {
-  backend_.Gate();
+  backend_.gate.Close();
   backend_.steps = 20;  // a chunk outlasts several inferences, as K = 100 does on a real rig
   Start(AnswerMode::kImmediate);
   constexpr int64_t kTicks = 30, kTicksPerInference = 4;
@@ -173,11 +149,11 @@ TEST_F(PolicyServiceTest, SlowInferenceStillAnswersEveryTick) {
     dut_->Poll(0);
     if (seq % kTicksPerInference == kTicksPerInference - 1) {
       const int64_t before = dut_->inferences();
-      backend_.Release();
+      backend_.gate.Release();
       ASSERT_TRUE(PollUntil([&] { return dut_->inferences() > before; })) << "tick " << seq;
     }
   }
-  backend_.Open();
+  backend_.gate.Open();
   ASSERT_FALSE(commands_.empty());
   EXPECT_LE(commands_.front().observation_seq, kTicksPerInference) << "from the first chunk on";
   EXPECT_EQ(commands_.back().observation_seq, kTicks - 1);
