@@ -39,9 +39,6 @@ struct RecorderFlags {
 RecorderConfig MakeRecorderConfig(const RecorderFlags& flags, const std::string& robot_config_json,
                                   const std::string& source);
 
-/// Prints (logs) what the recorder finished since the last call.
-void LogResults(Recorder* recorder);
-
 /// `msact-recorder run`: records the episodes RECORDER_CONTROL asks for until `should_stop`,
 /// then finishes the one in progress. Returns 0.
 int RunLive(Recorder* recorder, LcmNode* node, const StopPredicate& should_stop);

@@ -8,9 +8,10 @@
 
 namespace msact::recorder {
 namespace {
-constexpr int kPollMs = 10;
-}  // namespace
 
+constexpr int kPollMs = 10;
+
+// Logs what the recorder finished since the last call.
 void LogResults(Recorder* recorder) {
   while (std::optional<EpisodeResult> result = recorder->TakeResult()) {
     if (!result->error.empty()) {
@@ -23,6 +24,8 @@ void LogResults(Recorder* recorder) {
     }
   }
 }
+
+}  // namespace
 
 int RunLive(Recorder* recorder, LcmNode* node, const StopPredicate& should_stop) {
   RecorderService service(node, recorder);
