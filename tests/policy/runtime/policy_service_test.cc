@@ -9,6 +9,7 @@
 #include "msact/action_chunk_t.hpp"
 #include "msact/arm_command_t.hpp"
 #include "msact/attention_points_t.hpp"
+#include "tests/common/test_messages.h"
 #include "tests/policy/runtime/inference_gate.h"
 
 namespace msact::policy {
@@ -70,18 +71,12 @@ class PolicyServiceTest : public ::testing::Test {
   void PublishTick(int64_t seq, bool with_frame = true, int64_t utime = -1) {
     if (utime < 0) utime = 1'000'000'000 + seq * 20'000;
     if (with_frame) {
-      image_t frame;
-      frame.utime = utime - 2000;
-      frame.camera_name = "top";
-      frame.width = 8;
-      frame.height = 6;
-      frame.row_stride = 24;
-      frame.pixel_format = image_t::PIXEL_FORMAT_RGB8;
-      frame.size = 8 * 6 * 3;
-      frame.data.assign(frame.size, 128);
+      // Published as is, so every field must be set: the factory's frame is well-formed (an
+      // uninitialised seq was rejected as negative once in a while).
+      const image_t frame = testing::RgbFrame("top", 8, 6, utime - 2000, seq, 128);
       node_.PublishAsIs("CAMERA_TOP", frame);
     }
-    arm_state_t state;
+    arm_state_t state{};
     state.utime = utime;
     state.seq = seq;
     state.num_joints = kJoints;
