@@ -4,16 +4,22 @@ msact_add_test(NAME stack_unit_test
   SOURCES
     backoff_test.cc
     command_line_test.cc
+    down_command_test.cc
+    list_command_test.cc
     loaded_stack_test.cc
     log_tail_test.cc
+    logs_command_test.cc
+    net_check_command_test.cc
     net_check_test.cc
     process_control_test.cc
     run_dir_test.cc
-    stack_commands_test.cc
     stack_file_test.cc
     stack_status_test.cc
+    status_command_test.cc
     supervisor_test.cc
+    systemd_command_test.cc
     systemd_units_test.cc
+    up_command_test.cc
     variables_test.cc
   LIBS msact_stack
   LABELS stack
