@@ -4,6 +4,7 @@ find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 msact_add_test(NAME viewer_test
   SOURCES
     camera_feed_test.cc
+    dataset_browser_test.cc
     health_board_test.cc
     joint_history_test.cc
     live_view_test.cc
@@ -14,7 +15,7 @@ add_library(msact_viewer_test_client STATIC http_test_client.cc)
 target_link_libraries(msact_viewer_test_client PUBLIC "${CIVETWEB_LIBRARY}"
                       PRIVATE msact_common msact_project_options)
 
-msact_add_test(NAME viewer_service_test SOURCES viewer_service_test.cc
+msact_add_test(NAME viewer_service_test SOURCES http_server_test.cc viewer_service_test.cc
   LIBS msact_viewer msact_viewer_test_client nlohmann_json::nlohmann_json LABELS viewer tsan)  # tsan: civetweb threads (deploy/check)
 
 if(TARGET msact-policy AND TARGET msact-sim)

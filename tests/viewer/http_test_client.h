@@ -23,6 +23,11 @@ struct HttpResult {
 HttpResult HttpRequest(int port, const std::string& method, const std::string& path,
                        const std::string& body = "", const std::string& extra_headers = "");
 
+/// Sends `request` as given (request line, headers and body, bytes as they are) to
+/// 127.0.0.1:`port` and returns everything the server sent until it closed the connection
+/// (empty when it could not connect), for requests HttpRequest cannot make.
+std::string RawHttpExchange(int port, const std::string& request);
+
 /// A WebSocket client connection (text frames), with received messages queued.
 class WebSocketClient {
  public:

@@ -18,6 +18,7 @@
 #include "tests/common/test_messages.h"
 #include "tests/common/test_support.h"
 #include "tests/viewer/http_test_client.h"
+#include "tests/viewer/test_episodes.h"
 
 namespace msact::viewer {
 namespace {
@@ -29,37 +30,10 @@ image_t RawFrame(int64_t utime, uint8_t value) {
   return testing::RgbFrame("top", 16, 8, utime, 0, value);
 }
 
-// Writes a 3-tick, one-camera raw episode whose frames are uniformly 10, 20, 30.
-void WriteEpisode(const fs::path& path) {
-  EpisodeLayout layout;
-  layout.camera_names = {"top"};
-  layout.image_height = 8;
-  layout.image_width = 16;
-  EpisodeMetadata metadata;
-  metadata.task = "transfer_cube";
-  metadata.numbers["quality_mean_rate_hz"] = 49.5;
-  EpisodeWriter writer(path.string(), layout, metadata);
-  std::vector<float> joints(14, 0.5f);
-  for (int t = 0; t < 3; ++t) {
-    std::vector<uint8_t> pixels(16 * 8 * 3, static_cast<uint8_t>(10 * (t + 1)));
-    EpisodeTick tick;
-    tick.utime = 1'000'000 + 20'000 * t;
-    tick.qpos = tick.qvel = tick.effort = tick.action = joints.data();
-    EpisodeFrame frame;
-    frame.data = pixels.data();
-    frame.size = pixels.size();
-    frame.capture_utime = tick.utime;
-    frame.dropped = t == 2;
-    tick.frames = {frame};
-    writer.Append(tick);
-  }
-  writer.Close();
-}
-
 class ViewerServiceTest : public ::testing::Test {
  protected:
   void Start(bool allow_control) {
-    WriteEpisode(dir_.path() / "episode_0.hdf5");
+    testing::WriteEpisode(dir_.path() / "episode_0.hdf5");
     std::ofstream(dir_.path() / "episode_1.hdf5.partial") << "cut off";
     ViewerConfig config;
     config.listen = "127.0.0.1:0";
@@ -226,39 +200,6 @@ TEST_F(ViewerServiceTest, TheDatasetBrowserListsEpisodesAndServesTheirFrames) {
   GetJson("/api/dataset/frame?name=episode_0.hdf5&camera=top&tick=3", 404);
   GetJson("/api/dataset/frame?name=episode_0.hdf5&camera=front&tick=0", 404);
   GetJson("/api/dataset/frame?name=episode_0.hdf5&camera=top&tick=1x", 400);
-}
-
-// An episode stored in ALOHA's JPEG colours is shown in true colours (re-encoded for the page).
-TEST_F(ViewerServiceTest, AlohaColourJpegEpisodesAreShownInTrueColours) {
-  Start(false);
-  EpisodeLayout layout;
-  layout.camera_names = {"top"};
-  layout.image_height = 8;
-  layout.image_width = 16;
-  layout.storage = ImageStorage::kJpeg;
-  layout.jpeg_colour = JpegColour::kAloha;
-  {
-    EpisodeWriter writer((dir_.path() / "episode_5.hdf5").string(), layout, EpisodeMetadata{});
-    std::vector<float> joints(14, 0.f);
-    std::vector<uint8_t> pixels;
-    for (int i = 0; i < 16 * 8; ++i) pixels.insert(pixels.end(), {200, 60, 10});
-    EpisodeTick tick;
-    tick.utime = 1;
-    tick.qpos = tick.qvel = tick.effort = tick.action = joints.data();
-    EpisodeFrame frame;
-    frame.data = pixels.data();
-    frame.size = pixels.size();
-    tick.frames = {frame};
-    writer.Append(tick);
-    writer.Close();
-  }
-  const testing::HttpResult r = testing::HttpRequest(
-      service_->port(), "GET", "/api/dataset/frame?name=episode_5.hdf5&camera=top&tick=0");
-  ASSERT_EQ(r.status, 200);
-  ImageCodec codec;
-  const Image shown = codec.DecodeJpeg(std::vector<uint8_t>(r.body.begin(), r.body.end()));
-  EXPECT_NEAR(shown.data[0], 200, 6);
-  EXPECT_NEAR(shown.data[2], 10, 6);
 }
 
 // Whatever a client sends — any method, path, query or body, with or without the control
