@@ -28,6 +28,7 @@ void BenchScene(const std::string& scene_file, const BenchConfig& config,
 
   const int width = config.image_width_px, height = config.image_height_px;
   double render_ms_per_tick = 0;
+  std::vector<std::string> cameras;  // those of config.cameras the scene has
   {
     OffscreenRenderer renderer(sim.model(), width, height, config.msaa_samples);
     Image frame;
@@ -37,6 +38,7 @@ void BenchScene(const std::string& scene_file, const BenchConfig& config,
         std::printf("  render %-11s: the scene has no such camera\n", camera.c_str());
         continue;
       }
+      cameras.push_back(camera);
       renderer.Render(sim.data(), id, width, height, &frame);  // warm-up
       constexpr int kFrames = 20;
       start = DefaultClock().MonotonicNs();
@@ -52,7 +54,7 @@ void BenchScene(const std::string& scene_file, const BenchConfig& config,
   LcmNode node("memq://", "msact-sim-bench");
   SimServiceConfig service_config;
   service_config.scene_file = scene_file;
-  service_config.cameras = config.cameras;
+  service_config.cameras = cameras;
   service_config.image_width_px = width;
   service_config.image_height_px = height;
   service_config.msaa_samples = config.msaa_samples;
@@ -66,7 +68,7 @@ void BenchScene(const std::string& scene_file, const BenchConfig& config,
   std::printf(
       "  msact-sim --mode fast, %zu camera(s) %dx%d raw: %.0f ticks/s (%.2f ms a tick: "
       "physics %.2f, rendering %.2f, the rest %.2f); realtime needs 50\n",
-      config.cameras.size(), height, width, 1000 / tick_ms, tick_ms, physics_ms_per_tick,
+      cameras.size(), height, width, 1000 / tick_ms, tick_ms, physics_ms_per_tick,
       render_ms_per_tick, tick_ms - physics_ms_per_tick - render_ms_per_tick);
 }
 
