@@ -1,9 +1,12 @@
 msact_add_test(NAME recorder_unit_test
   SOURCES
+    bench_command_test.cc
     dataset_tools_test.cc
+    import_command_test.cc
     live_commands_test.cc
     log_import_test.cc
     quality_report_test.cc
+    recorder_bench_test.cc
     recorder_flags_test.cc
     recorder_service_test.cc
     recorder_test.cc

@@ -4,97 +4,15 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <lcm/lcm-cpp.hpp>
-#include <sstream>
 
 #include "services/common/episode_files.h"
-#include "services/recorder/app.h"
-#include "services/recorder/recorder_service.h"
-#include "tests/recorder/recorder_fixture.h"
+#include "tests/recorder/log_import_fixture.h"
 
 namespace msact::recorder {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace test_traffic;
-
-class LogImportTest : public RecorderFixture {
- protected:
-  void SetUp() override { log_path_ = (dir_ / "traffic.lcmlog").string(); }
-
-  template <typename Msg>
-  void Write(lcm::LogFile* log, const std::string& channel, const Msg& msg, int64_t utime) {
-    std::vector<uint8_t> bytes(msg.getEncodedSize());
-    msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
-    WriteRaw(log, channel, bytes, utime);
-  }
-  void WriteRaw(lcm::LogFile* log, const std::string& channel, std::vector<uint8_t> bytes,
-                int64_t utime) {
-    lcm::LogEvent event;
-    event.eventnum = 0;
-    event.timestamp = utime;
-    event.channel = channel;
-    event.datalen = static_cast<int32_t>(bytes.size());
-    event.data = bytes.data();
-    ASSERT_EQ(log->writeEvent(&event), 0);
-  }
-
-  // 30 ticks of traffic; with `control`, a RECORDER_CONTROL START (10 ticks) before tick 5.
-  // The same messages are also fed to `live` in the same order.
-  void WriteLog(bool control, Recorder* live) {
-    lcm::LogFile log(log_path_, "w");
-    ASSERT_TRUE(log.good());
-    for (int64_t k = 0; k < 30; ++k) {
-      const int64_t utime = Utime(k);
-      if (control && k == 5) {
-        recorder_control_t start{};
-        start.utime = utime;
-        start.command = recorder_control_t::COMMAND_START;
-        start.episode_index = -1;
-        start.duration_s = 0.2;
-        Write(&log, kRecorderControlChannel, start, utime);
-        std::string error;
-        if (live) {
-          ASSERT_TRUE(ApplyControl(start, live, &error)) << error;
-        }
-      }
-      const image_t top = FrameAt(k, 0, false);
-      const image_t front = FrameAt(k, 1, true);
-      const arm_state_t state = State(k, utime);
-      const arm_command_t command = Command(k, utime);
-      Write(&log, "CAMERA_TOP", top, utime + 1);
-      Write(&log, "CAMERA_FRONT", front, utime + 2);
-      Write(&log, kStateChannel, state, utime + 3);
-      Write(&log, kCommandChannel, command, utime + 4);
-      Write(&log, "SERVICE_HEARTBEAT", service_heartbeat_t{}, utime + 5);  // ignored channel
-      if (k == 7) WriteRaw(&log, kStateChannel, {1, 2, 3, 4, 5, 6, 7, 8, 9}, utime + 6);
-      if (live) {
-        live->OnFrame(0, top, utime + 1);
-        live->OnFrame(1, front, utime + 2);
-        live->OnState(state, utime + 3);
-        live->OnCommand(command, utime + 4);
-      }
-    }
-  }
-
-  std::string log_path_;
-};
-
-// `msact-recorder import` (import_command.cc): one line per episode, then what the log held.
-TEST_F(LogImportTest, TheImportCommandPrintsEachEpisodeAndTheLogsContents) {
-  WriteLog(/*control=*/true, nullptr);
-  LogImportConfig config;
-  config.log_path = log_path_;
-  config.recorder = Config("imported");
-  std::ostringstream out;
-  EXPECT_EQ(RunImport(config, out), 0);
-  EXPECT_NE(out.str().find("episode 0 -> " + EpisodePath(Config("imported").out_dir, 0)),
-            std::string::npos)
-      << out.str();
-  EXPECT_NE(out.str().find("1 invalid; cameras top front; episodes from RECORDER_CONTROL"),
-            std::string::npos)
-      << out.str();
-}
 
 TEST_F(LogImportTest, ImportFollowsRecorderControlAndMatchesLiveRecording) {
   Recorder live(Config("live"));
