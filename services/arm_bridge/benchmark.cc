@@ -14,6 +14,7 @@
 #include "msact/arm_state_t.hpp"
 #include "services/arm_bridge/arm_rig.h"
 #include "services/arm_bridge/bridge.h"
+#include "services/common/clock.h"
 #include "services/common/rate_loop.h"
 
 namespace msact::arm_bridge {
@@ -39,11 +40,7 @@ Summary Summarise(const std::vector<float>& values) {
   return s;
 }
 
-int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
+int64_t NowNs() { return DefaultClock().MonotonicNs(); }
 
 // Bytes on the wire of one arm's goal sync write, and of a whole tick of it (the sync read
 // request, every servo's status packet, the goal write).

@@ -339,11 +339,7 @@ void ArmBridge::OnCommand(const arm_command_t& msg, const ReceiveInfo& info) {
   const int64_t now = clock_->NowUtime();
   const std::optional<arm_control::Rejection> rejection = gate_.Offer(msg, now);
   if (rejection) {
-    int64_t suppressed = 0;
-    if (reject_log_.ShouldLog(now, &suppressed)) {
-      spdlog::warn("rejected ALOHA_COMMAND seq {} from '{}': {} ({} more suppressed)", msg.seq,
-                   msg.source, arm_control::DescribeRejection(*rejection), suppressed);
-    }
+    reject_log_.Report(msg, *rejection, now);
     return;
   }
   command_pending_ = true;
@@ -371,7 +367,7 @@ void ArmBridge::OnChunk(const action_chunk_t& msg, const ReceiveInfo& info) {
   if (!reason.empty() || !chunks_.Add(msg, &reason)) {
     ++stats_.chunks_rejected;
     int64_t suppressed = 0;
-    if (reject_log_.ShouldLog(now, &suppressed)) {
+    if (chunk_reject_log_.ShouldLog(now, &suppressed)) {
       spdlog::warn("rejected POLICY_CHUNK seq {}: {} ({} more suppressed)", msg.seq, reason,
                    suppressed);
     }

@@ -15,6 +15,7 @@
 #include "services/arm_bridge/arm_interface.h"
 #include "services/arm_bridge/chunk_executor.h"
 #include "services/arm_control/command_gate.h"
+#include "services/arm_control/rejection_log.h"
 #include "services/common/channels.h"
 #include "services/common/lcm_node.h"
 #include "services/common/logging.h"
@@ -151,7 +152,8 @@ class ArmBridge {
   Clock* clock_;
   arm_control::CommandGate gate_;
   ChunkExecutor chunks_;
-  RateLimitedLog reject_log_;
+  arm_control::RejectionLog reject_log_;
+  RateLimitedLog chunk_reject_log_;
 
   bool ready_ = false;
   int64_t last_write_ns_ = -1;

@@ -12,25 +12,12 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 
 #include "services/arm_bridge/serial_port.h"
+#include "services/common/clock.h"
 
 namespace msact::dxl {
 namespace {
-
-int64_t NowNs() {
-  timespec now{};
-  clock_gettime(CLOCK_MONOTONIC, &now);
-  return static_cast<int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
-}
-
-void SleepUntil(int64_t deadline_ns) {
-  const timespec deadline{static_cast<time_t>(deadline_ns / 1'000'000'000),
-                          static_cast<long>(deadline_ns % 1'000'000'000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
-  }
-}
 
 int64_t WireNs(size_t bytes, int baud_rate) {
   return baud_rate > 0 ? static_cast<int64_t>(bytes) * 10 * 1'000'000'000 / baud_rate : 0;
@@ -87,7 +74,7 @@ void EmulatedBusServer::Reply(const std::vector<EmulatedServoChain::Reply>& repl
   int64_t t = start_ns;
   for (const EmulatedServoChain::Reply& reply : replies) {
     t += reply.return_delay_us * 1000 + WireNs(reply.bytes.size(), baud);
-    if (options_.wire_timing) SleepUntil(t);
+    if (options_.wire_timing) DefaultClock().SleepUntilNs(t);
     size_t written = 0;
     while (written < reply.bytes.size()) {
       const ssize_t n =
@@ -111,7 +98,7 @@ void EmulatedBusServer::Run() {
   while (!stop_) {
     pollfd pfd{master_fd_, POLLIN, 0};
     const int ready = poll(&pfd, 1, 2);
-    const int64_t now = NowNs();
+    const int64_t now = DefaultClock().MonotonicNs();
     chain_->AdvanceTo(now);
     if (ready <= 0 || !(pfd.revents & POLLIN)) continue;
     const ssize_t n = read(master_fd_, buffer, sizeof(buffer));

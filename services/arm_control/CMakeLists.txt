@@ -8,7 +8,8 @@ add_library(msact_arm_control
   command_filter.cc
   motion_limiter.cc
   command_gate.cc
-  gate_flags.cc)
+  gate_flags.cc
+  rejection_log.cc)
 target_link_libraries(msact_arm_control
   PUBLIC msact_common OpenSSL::Crypto
   PRIVATE msact_project_options)

@@ -1,6 +1,5 @@
 #include "services/camera/camera_bench.h"
 
-#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -14,26 +13,12 @@
 #include "services/camera/camera_service.h"
 #include "services/camera/test_pattern.h"
 #include "services/common/channels.h"
+#include "services/common/clock.h"
 #include "services/common/lcm_node.h"
 #include "services/common/rate_loop.h"
 
 namespace msact::camera {
 namespace {
-
-int64_t ThreadCpuNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-int64_t ProcessCpuNs() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  const auto ns = [](const timeval& tv) {
-    return static_cast<int64_t>(tv.tv_sec) * 1'000'000'000 + tv.tv_usec * 1000;
-  };
-  return ns(usage.ru_utime) + ns(usage.ru_stime);
-}
 
 std::string ReadProcValue(const std::string& path) {
   std::ifstream file(path);

@@ -13,12 +13,6 @@ namespace {
 // Sleeps in slices no longer than this, so a stop request is seen promptly.
 constexpr int64_t kMaxSleepSliceNs = 50'000'000;
 
-int64_t ThreadCpuNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 }  // namespace
 
 CaptureWorker::CaptureWorker(const Options& options, std::unique_ptr<CameraSource> source,

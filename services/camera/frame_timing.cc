@@ -52,6 +52,10 @@ void FramePacer::Restart() { next_slot_ = clock_->MonotonicNs() / period_ns_ + 1
 int64_t FramePacer::WaitNextFrameNs() {
   const int64_t frame_ns = next_slot_ * period_ns_ + period_ns_ / 2;
   clock_->SleepUntilNs(frame_ns);
+  if (!delivered_) {
+    delivered_ = true;
+    first_slot_ = next_slot_;
+  }
   ++next_slot_;
   return frame_ns;
 }

@@ -55,11 +55,17 @@ class FramePacer {
   int64_t WaitNextFrameNs();
   /// The slot number (time / period, rounded down) of the frame WaitNextFrameNs last returned.
   int64_t slot() const { return next_slot_ - 1; }
+  /// The device frame counter of that frame: slots since the first frame this pacer delivered
+  /// (0 for it). Kept across Restart(), so the time a re-opened source was away counts as lost
+  /// frames, as a real camera's sequence number does.
+  int64_t frame_index() const { return slot() - first_slot_; }
 
  private:
   int64_t period_ns_;
   Clock* clock_;
   int64_t next_slot_ = 0;
+  bool delivered_ = false;
+  int64_t first_slot_ = 0;
 };
 
 /// Infers a device frame counter from capture timestamps, for devices whose sequence number

@@ -18,11 +18,7 @@ void PatternSource::Open() {
 ReadResult PatternSource::Read(CapturedFrame* frame) {
   if (!open_) return {ReadStatus::kDeviceError, "not open"};
   const int64_t frame_ns = pacer_.WaitNextFrameNs();
-  if (!has_first_slot_) {
-    has_first_slot_ = true;
-    first_slot_ = pacer_.slot();
-  }
-  frame->frame_index = pacer_.slot() - first_slot_;
+  frame->frame_index = pacer_.frame_index();
   frame->capture_utime = MonotonicToUtime(frame_ns, *clock_);
   frame->device_timestamp = true;
   RenderTestPattern(frame->frame_index, camera_.name, camera_.width_px, camera_.height_px, &image_);

@@ -32,8 +32,6 @@ class PatternSource final : public CameraSource {
   FramePacer pacer_;
   Image image_;
   bool open_ = false;
-  bool has_first_slot_ = false;
-  int64_t first_slot_ = 0;
 };
 
 }  // namespace msact::camera

@@ -48,11 +48,7 @@ ReadResult VideoFileSource::Read(CapturedFrame* frame) {
       decoded_.rows != camera_.height_px) {
     return {ReadStatus::kDeviceError, "video file " + camera_.path + " changed frame format"};
   }
-  if (!has_first_slot_) {
-    has_first_slot_ = true;
-    first_slot_ = pacer_.slot();
-  }
-  frame->frame_index = pacer_.slot() - first_slot_;
+  frame->frame_index = pacer_.frame_index();
   frame->capture_utime = MonotonicToUtime(frame_ns, *clock_);
   frame->device_timestamp = true;
   CopyBgrMat(decoded_, frame);

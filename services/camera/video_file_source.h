@@ -38,8 +38,6 @@ class VideoFileSource final : public CameraSource {
   FramePacer pacer_;
   cv::VideoCapture capture_;
   cv::Mat decoded_;
-  bool has_first_slot_ = false;
-  int64_t first_slot_ = 0;
 };
 
 }  // namespace msact::camera

@@ -1,5 +1,7 @@
 #include "services/common/clock.h"
 
+#include <sys/resource.h>
+
 #include <cerrno>
 #include <ctime>
 
@@ -28,6 +30,21 @@ void SystemClock::SleepUntilNs(int64_t deadline_ns) {
 Clock& DefaultClock() {
   static SystemClock clock;
   return clock;
+}
+
+int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+int64_t ProcessCpuNs() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const auto ns = [](const timeval& tv) {
+    return static_cast<int64_t>(tv.tv_sec) * 1'000'000'000 + int64_t{tv.tv_usec} * 1000;
+  };
+  return ns(usage.ru_utime) + ns(usage.ru_stime);
 }
 
 }  // namespace msact

@@ -28,6 +28,12 @@ class SystemClock final : public Clock {
 /// The process-wide SystemClock instance (stateless, so sharing it is safe).
 Clock& DefaultClock();
 
+/// [ns] CPU time the calling thread has used so far (CLOCK_THREAD_CPUTIME_ID): what a worker
+/// thread costs, for benchmarks and heartbeat metrics.
+int64_t ThreadCpuNs();
+/// [ns] CPU time the whole process has used so far, user + system, all threads.
+int64_t ProcessCpuNs();
+
 /// A manually advanced clock for tests: sleeping advances time to the deadline at once, and
 /// Advance() simulates work that takes time. Not thread-safe.
 class FakeClock final : public Clock {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <regex>
 
+#include "services/common/episode_hdf5.h"
 #include "services/common/episode_io.h"
 #include "services/common/hdf5_handle.h"
 
@@ -61,32 +62,9 @@ std::map<std::string, double> ReadNumericRootAttributes(const std::string& path)
   std::map<std::string, double> values;
   H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
   if (!file.valid()) return values;
-  H5O_info_t info;
-  if (H5Oget_info(file.get(), &info) < 0) return values;
-  for (hsize_t i = 0; i < info.num_attrs; ++i) {
-    H5Handle attribute(
-        H5Aopen_by_idx(file.get(), ".", H5_INDEX_NAME, H5_ITER_INC, i, H5P_DEFAULT, H5P_DEFAULT));
-    if (!attribute.valid()) continue;
-    H5Handle space(H5Aget_space(attribute.get()));
-    if (H5Sget_simple_extent_npoints(space.get()) != 1) continue;
-    H5Handle type(H5Aget_type(attribute.get()));
-    const H5T_class_t type_class = H5Tget_class(type.get());
+  for (const std::string& name : episode_hdf5::AttributeNames(file.get())) {
     double value = 0;
-    if (type_class == H5T_ENUM) {
-      int8_t small = 0;
-      if (H5Tget_size(type.get()) != 1 || H5Aread(attribute.get(), type.get(), &small) < 0) {
-        continue;
-      }
-      value = small;
-    } else if (type_class == H5T_INTEGER || type_class == H5T_FLOAT) {
-      if (H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &value) < 0) continue;
-    } else {
-      continue;
-    }
-    const ssize_t length = H5Aget_name(attribute.get(), 0, nullptr);
-    std::string name(std::max<ssize_t>(length, 0), '\0');
-    H5Aget_name(attribute.get(), name.size() + 1, name.data());
-    values[name] = value;
+    if (episode_hdf5::ReadNumberAttribute(file.get(), name, &value)) values[name] = value;
   }
   return values;
 }

@@ -78,20 +78,39 @@ bool WriteInt64Attribute(hid_t object, const std::string& name, int64_t value) {
 }
 
 // Reads a scalar attribute of any numeric or enum-bool type as double; nullopt when absent.
-bool ReadNumberAttribute(hid_t object, const std::string& name, double* value) {
-  if (H5Aexists(object, name.c_str()) <= 0) return false;
+namespace {
+
+// Opens attribute `name` of `object` when it holds exactly one value: H5Aread writes every
+// element of the attribute's dataspace, so an array attribute (a corrupt or hostile file) read
+// into one value would overrun it.
+H5Handle OpenSingleValueAttribute(hid_t object, const std::string& name) {
+  if (H5Aexists(object, name.c_str()) <= 0) return H5Handle();
   H5Handle attribute(H5Aopen(object, name.c_str(), H5P_DEFAULT));
+  if (!attribute.valid()) return H5Handle();
+  H5Handle space(H5Aget_space(attribute.get()));
+  if (H5Sget_simple_extent_npoints(space.get()) != 1) return H5Handle();
+  return attribute;
+}
+
+}  // namespace
+
+bool ReadNumberAttribute(hid_t object, const std::string& name, double* value) {
+  H5Handle attribute = OpenSingleValueAttribute(object, name);
+  if (!attribute.valid()) return false;
   H5Handle type(H5Aget_type(attribute.get()));
   const H5T_class_t type_class = H5Tget_class(type.get());
-  if (type_class == H5T_ENUM || type_class == H5T_INTEGER) {
-    int64_t integer = 0;
-    if (type_class == H5T_ENUM) {
-      int8_t small = 0;
-      if (H5Aread(attribute.get(), type.get(), &small) < 0) return false;
-      integer = small;
-    } else if (H5Aread(attribute.get(), H5T_NATIVE_INT64, &integer) < 0) {
+  if (type_class == H5T_ENUM) {
+    // h5py's bools are one byte; a wider enum is not one of ours.
+    int8_t small = 0;
+    if (H5Tget_size(type.get()) != 1 || H5Aread(attribute.get(), type.get(), &small) < 0) {
       return false;
     }
+    *value = small;
+    return true;
+  }
+  if (type_class == H5T_INTEGER) {
+    int64_t integer = 0;
+    if (H5Aread(attribute.get(), H5T_NATIVE_INT64, &integer) < 0) return false;
     *value = static_cast<double>(integer);
     return true;
   }
@@ -100,8 +119,8 @@ bool ReadNumberAttribute(hid_t object, const std::string& name, double* value) {
 }
 
 bool ReadStringAttribute(hid_t object, const std::string& name, std::string* value) {
-  if (H5Aexists(object, name.c_str()) <= 0) return false;
-  H5Handle attribute(H5Aopen(object, name.c_str(), H5P_DEFAULT));
+  H5Handle attribute = OpenSingleValueAttribute(object, name);
+  if (!attribute.valid()) return false;
   H5Handle type(H5Aget_type(attribute.get()));
   if (H5Tget_class(type.get()) != H5T_STRING) return false;
   if (H5Tis_variable_str(type.get()) > 0) {
@@ -128,17 +147,21 @@ bool IsLayoutAttribute(const std::string& name) {
 }
 
 // Scalar numeric and string root attributes (quality report, scripted outcome, ...).
-void ReadExtraAttributes(hid_t root, EpisodeMetadata* metadata) {
+std::vector<std::string> AttributeNames(hid_t object) {
   std::vector<std::string> names;
   hsize_t index = 0;
   H5Aiterate2(
-      root, H5_INDEX_NAME, H5_ITER_INC, &index,
+      object, H5_INDEX_NAME, H5_ITER_INC, &index,
       [](hid_t, const char* name, const H5A_info_t*, void* out) -> herr_t {
         static_cast<std::vector<std::string>*>(out)->push_back(name);
         return 0;
       },
       &names);
-  for (const auto& name : names) {
+  return names;
+}
+
+void ReadExtraAttributes(hid_t root, EpisodeMetadata* metadata) {
+  for (const auto& name : AttributeNames(root)) {
     if (IsLayoutAttribute(name)) continue;
     double number = 0;
     std::string text;

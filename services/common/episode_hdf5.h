@@ -34,10 +34,14 @@ bool WriteBoolAttribute(hid_t object, const std::string& name, bool value);
 bool WriteStringAttribute(hid_t object, const std::string& name, const std::string& value);
 bool WriteNumberAttribute(hid_t object, const std::string& name, double value);
 bool WriteInt64Attribute(hid_t object, const std::string& name, int64_t value);
-/// A scalar attribute of any numeric or enum-bool type as double; false when absent.
+/// A scalar attribute of any numeric or enum-bool type as double; false when absent, of another
+/// type, or holding more than one value.
 bool ReadNumberAttribute(hid_t object, const std::string& name, double* value);
-/// A string attribute (fixed or variable length); false when absent or not a string.
+/// A string attribute (fixed or variable length); false when absent, not a string, or holding
+/// more than one.
 bool ReadStringAttribute(hid_t object, const std::string& name, std::string* value);
+/// The names of `object`'s attributes, in name order.
+std::vector<std::string> AttributeNames(hid_t object);
 /// Root attributes the layout itself uses; everything else is reported as metadata.
 bool IsLayoutAttribute(const std::string& name);
 /// Scalar numeric and string root attributes (quality report, scripted outcome, ...).

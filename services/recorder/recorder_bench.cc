@@ -1,7 +1,5 @@
 #include "services/recorder/recorder_bench.h"
 
-#include <sys/resource.h>
-
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -26,12 +24,7 @@ double ProcStatusMb(const std::string& field) {
   return 0;
 }
 
-double CpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6 + usage.ru_stime.tv_sec +
-         usage.ru_stime.tv_usec / 1e6;
-}
+double CpuSeconds() { return static_cast<double>(ProcessCpuNs()) * 1e-9; }
 
 // Camera-like content: smooth gradients, a moving bright square and mild noise, so JPEG sizes
 // are realistic (neither flat nor pure noise).

@@ -89,11 +89,7 @@ void SimService::OnCommand(const arm_command_t& msg, const ReceiveInfo&) {
   const int64_t now = clock_->NowUtime();
   const std::optional<arm_control::Rejection> rejection = gate_.Offer(msg, now, ControlUtime());
   if (rejection) {
-    int64_t suppressed = 0;
-    if (reject_log_.ShouldLog(now, &suppressed)) {
-      spdlog::warn("rejected ALOHA_COMMAND seq {} from '{}': {} ({} more suppressed)", msg.seq,
-                   msg.source, arm_control::DescribeRejection(*rejection), suppressed);
-    }
+    reject_log_.Report(msg, *rejection, now);
     return;
   }
   // Lockstep waits for the answer to the observation now on the wire. A late answer to an

@@ -12,10 +12,10 @@
 #include "msact/sim_control_t.hpp"
 #include "msact/sim_task_status_t.hpp"
 #include "services/arm_control/command_gate.h"
+#include "services/arm_control/rejection_log.h"
 #include "services/common/clock.h"
 #include "services/common/image_codec.h"
 #include "services/common/lcm_node.h"
-#include "services/common/logging.h"
 #include "services/common/rate_loop.h"
 #include "services/common/robot_spec.h"
 #include "services/common/stop_predicate.h"
@@ -158,7 +158,7 @@ class SimService {
   int64_t episode_held_ticks_ = 0;
   int64_t late_answers_ = 0;
   int64_t ignored_controls_ = 0;
-  RateLimitedLog reject_log_;
+  arm_control::RejectionLog reject_log_;
   int64_t ticks_ = 0;
 };
 

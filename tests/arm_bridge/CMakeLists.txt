@@ -4,6 +4,7 @@ msact_add_test(NAME arm_bridge_unit_test
     arm_config_test.cc
     chunk_executor_test.cc
     mirror_arm_test.cc
+    control_table_test.cc
     protocol2_test.cc
   LIBS msact_arm_bridge
   LABELS arm_bridge)
@@ -17,6 +18,10 @@ msact_add_test(NAME arm_bridge_emulated_test
     emulated_servo_test.cc
     serial_port_test.cc
     dynamixel_bus_test.cc
+    emulated_bus_test.cc
+    arm_rig_test.cc
+    app_test.cc
+    serial_baud_test.cc
     dynamixel_arm_test.cc
   LIBS msact_arm_bridge
   LABELS arm_bridge tsan)  # tsan: the emulated servo threads (deploy/check)
@@ -34,3 +39,7 @@ msact_add_test(NAME arm_bridge_process_test SOURCES bridge_process_test.cc LIBS 
 target_compile_definitions(arm_bridge_process_test PRIVATE
   MSACT_ARM_BRIDGE="$<TARGET_FILE:msact-arm-bridge>")
 add_dependencies(arm_bridge_process_test msact-arm-bridge)
+
+# msact-arm-bridge bench at toy size: emulated chains, the loop with a policy stand-in over udpm.
+msact_add_test(NAME arm_bridge_benchmark_test SOURCES benchmark_test.cc LIBS msact_arm_bridge
+               LABELS arm_bridge integration)

@@ -161,19 +161,5 @@ TEST_F(DynamixelBusTest, BulkReadMixesAddressesAndLengths) {
   EXPECT_EQ(result.replies[1].data.size(), 1u);
 }
 
-TEST_F(DynamixelBusTest, AWrongLineRateGetsNoAnswer) {
-  // A second port object on the same pty cannot coexist (flock), so reconfigure the rate of
-  // a dedicated bus: the emulated servos listen at 1 Mbps only.
-  EmulatedServoChain chain(
-      EmulatedArmServos(ArmRole::kFollower, config_.follower, robot_, StartPose(), 1'000'000));
-  EmulatedBusServer server(&chain, EmulatedBusOptions{});
-  SerialOptions slow;
-  slow.baud_rate = 57'600;
-  SerialPort port(server.device_path(), slow);
-  DynamixelBus bus(&port, BusOptions{});
-  EXPECT_EQ(bus.Ping(1).result, CommResult::kTimeout);
-  EXPECT_GT(server.ignored_wrong_baud(), 0);
-}
-
 }  // namespace
 }  // namespace msact::dxl

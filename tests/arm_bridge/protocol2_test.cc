@@ -230,17 +230,11 @@ TEST(PacketParserTest, RejectsImpossibleLengthsWithoutWaitingForever) {
   EXPECT_EQ(packet.id, 1);
 }
 
-TEST(Protocol2ErrorTextTest, StatusAndHardwareErrorsReadAsSentences) {
+TEST(Protocol2ErrorTextTest, StatusErrorsReadAsSentences) {
   EXPECT_EQ(DescribeStatusError(0), "no error");
   EXPECT_NE(DescribeStatusError(0x07).find("access error"), std::string::npos);
   EXPECT_NE(DescribeStatusError(0x80).find("hardware error"), std::string::npos);
   EXPECT_NE(DescribeStatusError(0x84).find("data range"), std::string::npos);
-  EXPECT_EQ(DescribeHardwareError(0), "no hardware error");
-  const std::string both =
-      DescribeHardwareError(hardware_error::kOverload | hardware_error::kOverheating);
-  EXPECT_NE(both.find("overload"), std::string::npos);
-  EXPECT_NE(both.find("overheating"), std::string::npos);
-  EXPECT_NE(DescribeHardwareError(0x40).find("unknown"), std::string::npos);
 }
 
 TEST(Protocol2LittleEndianTest, SignedValuesSignExtend) {

@@ -6,6 +6,7 @@ msact_add_test(NAME arm_control_unit_test
     command_gate_test.cc
     gate_flags_test.cc
     motion_limiter_test.cc
+    rejection_log_test.cc
   LIBS msact_arm_control
   LABELS arm_control)
 

@@ -25,3 +25,7 @@ msact_add_test(NAME camera_process_test SOURCES camera_process_test.cc LIBS msac
 target_compile_definitions(camera_process_test PRIVATE
   MSACT_CAMERA_EXE="$<TARGET_FILE:msact-camera>")
 add_dependencies(camera_process_test msact-camera)
+
+# msact-camera bench at toy sizes: pattern cameras through the service, a subscriber over udpm.
+msact_add_test(NAME camera_bench_test SOURCES camera_bench_test.cc LIBS msact_camera
+               LABELS camera integration TIMEOUT 120)

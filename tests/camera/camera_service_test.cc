@@ -68,12 +68,31 @@ class CameraServiceTest : public ::testing::Test {
     node_.Drain();  // what Run() sent last (the STOPPING heartbeat)
   }
 
-  static void ExpectConsecutive(const std::vector<image_t>& frames, const std::string& what) {
+  // What the E that constructing a service over `sources` throws says; a failure if it starts.
+  template <typename E>
+  std::string StartError(std::vector<std::unique_ptr<CameraSource>> sources) {
+    try {
+      CameraService dut(config_, std::move(sources), &node_);
+    } catch (const E& error) {
+      return error.what();
+    }
+    ADD_FAILURE() << "started";
+    return "";
+  }
+
+  // Frames come in capture order, published one after another; a frame index skipped is a
+  // frame the service overwrote because its loop was late (a loaded machine, a sanitizer), and
+  // every one of them must be counted as a service drop in `report`.
+  static void ExpectConsecutive(const std::vector<image_t>& frames, const CameraReport& report,
+                                const std::string& what) {
+    int64_t skipped = 0;
     for (size_t i = 1; i < frames.size(); ++i) {
-      EXPECT_EQ(frames[i].frame_index, frames[i - 1].frame_index + 1) << what << " at " << i;
+      EXPECT_GT(frames[i].frame_index, frames[i - 1].frame_index) << what << " at " << i;
+      skipped += frames[i].frame_index - frames[i - 1].frame_index - 1;
       EXPECT_GT(frames[i].utime, frames[i - 1].utime) << what << " at " << i;
       EXPECT_EQ(frames[i].seq, frames[i - 1].seq + 1) << what << " at " << i;
     }
+    EXPECT_LE(skipped, report.service_drop_frames()) << what << ": frames lost uncounted";
   }
 
   CameraServiceConfig config_;
@@ -106,7 +125,7 @@ TEST_F(CameraServiceTest, MjpegFramesArePublishedAsDelivered) {
     EXPECT_EQ(+msg.pixel_format, +image_t::PIXEL_FORMAT_JPEG);
     EXPECT_EQ(msg.camera_name, "top");
   }
-  ExpectConsecutive(frames, "top");
+  ExpectConsecutive(frames, dut.Report(0), "top");
 }
 
 TEST_F(CameraServiceTest, AStalledCameraIsReportedReopenedAndTheOthersKeepRunning) {
@@ -178,7 +197,7 @@ TEST_F(CameraServiceTest, AStalledCameraIsReportedReopenedAndTheOthersKeepRunnin
   EXPECT_GE(Metric(beats_.back(), "front.reopens"), 1.0);
   // The other camera never missed a frame, and kept publishing while front was away.
   EXPECT_GT(top_frames_while_away, 0u);
-  ExpectConsecutive(frames_["top"], "top");
+  ExpectConsecutive(frames_["top"], dut.Report(0), "top");
   EXPECT_EQ(dut.Report(0).capture.device_errors, 0);
   EXPECT_FALSE(dut.Report(0).stalled);
 }
@@ -236,13 +255,8 @@ TEST_F(CameraServiceTest, BadConfigurationFailsBeforeAnyDeviceIsOpened) {
     sources.push_back(
         std::make_unique<ScriptedSource>(camera, /*jpeg=*/false, &control_, &node_.clock()));
   }
-  try {
-    CameraService dut(config_, std::move(sources), &node_);
-    FAIL() << "started";
-  } catch (const CameraConfigError& error) {
-    EXPECT_NE(std::string(error.what()).find("camera 'top' is configured twice"),
-              std::string::npos);
-  }
+  const std::string what = StartError<CameraConfigError>(std::move(sources));
+  EXPECT_NE(what.find("camera 'top' is configured twice"), std::string::npos) << what;
   EXPECT_EQ(control_.opens.load(), 0);
 }
 
@@ -256,12 +270,8 @@ TEST_F(CameraServiceTest, ADeviceThatCannotOpenStopsTheStartNamingIt) {
   sources.push_back(
       std::make_unique<ScriptedSource>(config_.cameras[1], false, &control_, &node_.clock()));
   Listen("top");
-  try {
-    CameraService dut(config_, std::move(sources), &node_);
-    FAIL() << "started";
-  } catch (const CameraError& error) {
-    EXPECT_NE(std::string(error.what()).find("right_wrist"), std::string::npos) << error.what();
-  }
+  const std::string what = StartError<CameraError>(std::move(sources));
+  EXPECT_NE(what.find("right_wrist"), std::string::npos) << what;
   EXPECT_EQ(healthy.frames.load(), 0);  // no capture thread ran
   node_.Drain();
   EXPECT_TRUE(frames_["top"].empty());
@@ -277,14 +287,9 @@ TEST_F(CameraServiceTest, ACameraWithoutAFirstFrameStopsTheStartNamingIt) {
   sources.push_back(
       std::make_unique<ScriptedSource>(config_.cameras[1], false, &control_, &node_.clock()));
   Listen("top");
-  try {
-    CameraService dut(config_, std::move(sources), &node_);
-    FAIL() << "started";
-  } catch (const CameraError& error) {
-    const std::string what = error.what();
-    EXPECT_NE(what.find("front: no frame within 0.2 s"), std::string::npos) << what;
-    EXPECT_EQ(what.find("top:"), std::string::npos) << what;
-  }
+  const std::string what = StartError<CameraError>(std::move(sources));
+  EXPECT_NE(what.find("front: no frame within 0.2 s"), std::string::npos) << what;
+  EXPECT_EQ(what.find("top:"), std::string::npos) << what;
   node_.Drain();
   EXPECT_TRUE(frames_["top"].empty());
 }

@@ -48,16 +48,19 @@ TEST(FrameTimingTest, PacerDeliversEverySlotHalfAPeriodAfterTheGridInOrder) {
   EXPECT_EQ(dut.WaitNextFrameNs(), 30'000'000);
   EXPECT_EQ(clock.MonotonicNs(), 30'000'000);  // slept to the slot
   const int64_t first_slot = dut.slot();
+  EXPECT_EQ(dut.frame_index(), 0);
   EXPECT_EQ(dut.WaitNextFrameNs(), 50'000'000);
   // The reader falls 3 periods behind: the late slots come back to back, none skipped.
   clock.AdvanceNs(60'000'000);
   EXPECT_EQ(dut.WaitNextFrameNs(), 70'000'000);
   EXPECT_EQ(dut.WaitNextFrameNs(), 90'000'000);
   EXPECT_EQ(dut.slot(), first_slot + 3);
-  // A restart continues at the next slot from now.
+  EXPECT_EQ(dut.frame_index(), 3);
+  // A restart continues at the next slot from now; the frame counter counts the time away.
   clock.AdvanceNs(1'000'000'000);
   dut.Restart();
   EXPECT_EQ(dut.WaitNextFrameNs(), 1'130'000'000);  // now 1.110 s: slot 56
+  EXPECT_EQ(dut.frame_index(), 55);
 }
 
 TEST(FrameTimingTest, TimestampCounterShowsFramesTheDeviceDidNotDeliver) {

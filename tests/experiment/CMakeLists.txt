@@ -1,5 +1,6 @@
 msact_add_test(NAME experiment_unit_test
-               SOURCES attention_analysis_test.cc child_process_test.cc protocol_test.cc
+               SOURCES attention_analysis_test.cc child_process_test.cc experiment_runner_test.cc
+                       protocol_test.cc report_test.cc stage_plan_test.cc
                LIBS msact_experiment LABELS experiment)
 target_include_directories(experiment_unit_test PRIVATE "${PROJECT_SOURCE_DIR}")
 

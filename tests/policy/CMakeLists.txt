@@ -15,10 +15,12 @@ msact_add_test(NAME policy_model_test
     model/train_step_test.cc
     model/transformer_test.cc
   LIBS msact_policy_model LABELS policy)
+target_compile_definitions(policy_model_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 msact_add_test(NAME synthetic_scene_test SOURCES model/synthetic_scene_test.cc
                LIBS msact_policy_model TIMEOUT 600 LABELS "policy;slow")
 if(TARGET msact_policy_train)
   msact_add_test(NAME policy_train_test
-                 SOURCES train/train_command_test.cc train/trainer_test.cc train/training_log_test.cc
+                 SOURCES train/episode_dataset_test.cc train/train_command_test.cc train/trainer_test.cc
+                         train/training_log_test.cc
                  LIBS msact_policy_train TIMEOUT 600 LABELS policy)
 endif()

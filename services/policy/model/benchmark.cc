@@ -10,8 +10,14 @@
 #include <set>
 #include <vector>
 
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/cuda.h>
 #include <torch/torch.h>
+
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "services/common/percentile.h"
 #include "services/policy/model/host_memory.h"
@@ -90,6 +96,8 @@ struct Subject {
   std::vector<StepTimings> phases;
   std::vector<double> attention_ms;  // the attention modules' share of a step, timed alone
   double step_peak_mb = 0, tensors_before_step_mb = 0;  // [MiB] CPU tensors (TensorMemoryMeter)
+  double attention_peak_mb = 0;  // [MiB] what the attention modules' pass alone allocates
+  std::vector<std::pair<std::string, double>> attention_op_ms;  // by op class, one pass
 };
 
 Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::Device& device) {
@@ -132,13 +140,15 @@ double TimeTrainStep(Subject& s, Stopwatch& watch, Precision precision) {
 }
 
 // What the attention modules add to a training step: their forward over the current frames and
-// the B x K future frames of L_att (through the targets unless they are detached) and the
+// the future frames L_att counts (through the targets unless they are detached) and the
 // backward of that, timed alone on the step's inputs.
 double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
   const ModelConfig& c = s.model->config();
   s.model->train();
   const AutocastScope autocast(precision, s.input.qpos.device());
   const auto& names = c.camera_names;
+  const double before_mb = TensorMemoryMeter::CurrentMb();
+  TensorMemoryMeter::ResetPeak();
   watch.Start();
   torch::Tensor sum = torch::zeros({}, s.train_input.qpos.options());
   for (int a = 0; a < c.num_attention_cameras(); ++a) {
@@ -146,7 +156,8 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
         std::find(names.begin(), names.end(), c.attention_camera_names[a]) - names.begin());
     sum = sum + s.model->ExtractPoints(a, s.train_input.images[camera]).sum();
     const torch::Tensor& future = s.train_targets.future_frames[a];
-    const torch::Tensor flat = future.flatten(0, 1);
+    const torch::Tensor flat =
+        future.flatten(0, 1).index_select(0, AttentionLossSteps(s.train_targets));
     if (c.detach_attention_targets) {
       torch::NoGradGuard no_grad;
       s.model->ExtractPoints(a, flat);
@@ -156,7 +167,64 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
   }
   sum.backward();
   s.model->zero_grad();
-  return watch.ElapsedMs();
+  const double ms = watch.ElapsedMs();
+  s.attention_peak_mb = std::max(s.attention_peak_mb, TensorMemoryMeter::PeakMb() - before_mb);
+  return ms;
+}
+
+// The class of a profiled op, for the breakdown of where the attention modules' time goes:
+// convolutions are compute; the rest move every activation through memory once per op.
+std::string OpClass(const std::string& name) {
+  if (name.find("conv") != std::string::npos) return "convolution";  // mkldnn, slow_conv2d, ...
+  if (name.find("batch_norm") != std::string::npos) return "batch norm";
+  if (name.find("upsample") != std::string::npos) return "resampling";
+  if (name.find("softmax") != std::string::npos || name == "aten::mm" || name == "aten::bmm") {
+    return "softmax + expectation";
+  }
+  if (name.rfind("autograd::", 0) == 0) return "autograd";
+  return "elementwise + copies";
+}
+
+// One profiled run of `work` (LibTorch's legacy profiler): the self time [ms] of its ops summed
+// by OpClass, largest first. Self time: an op's duration less that of the ops it called.
+std::vector<std::pair<std::string, double>> OpClassTimes(const std::function<void()>& work) {
+  std::stringstream trace;
+  {
+    torch::autograd::profiler::RecordProfile profile(trace);
+    work();
+  }
+  struct Event {
+    std::string name;
+    int64_t tid;
+    double start_us, duration_us;
+  };
+  std::vector<Event> events;
+  for (const nlohmann::json& e : nlohmann::json::parse(trace.str())) {
+    if (e.value("ph", "") != "X") continue;
+    events.push_back(
+        {e.value("name", ""), e.value("tid", int64_t{0}), e.value("ts", 0.0), e.value("dur", 0.0)});
+  }
+  std::sort(events.begin(), events.end(), [](const Event& a, const Event& b) {
+    return a.tid != b.tid             ? a.tid < b.tid
+           : a.start_us != b.start_us ? a.start_us < b.start_us
+                                      : a.duration_us > b.duration_us;
+  });
+  std::map<std::string, double> by_class_us;
+  std::vector<const Event*> open;  // the enclosing ops of the current one, on one thread
+  for (const Event& e : events) {
+    while (!open.empty() && (open.back()->tid != e.tid ||
+                             open.back()->start_us + open.back()->duration_us <= e.start_us)) {
+      open.pop_back();
+    }
+    if (!open.empty()) by_class_us[OpClass(open.back()->name)] -= e.duration_us;
+    by_class_us[OpClass(e.name)] += e.duration_us;
+    open.push_back(&e);
+  }
+  std::vector<std::pair<std::string, double>> by_class;
+  for (const auto& [name, us] : by_class_us) by_class.emplace_back(name, us / 1000.0);
+  std::sort(by_class.begin(), by_class.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
+  return by_class;
 }
 
 double Median(const std::vector<double>& values) {
@@ -242,6 +310,56 @@ std::string LoadedBlasLibraries() {
   return out.empty() ? "unknown" : out;
 }
 
+// The training targets of the throughput issue this bench checks: met, or short with the
+// measured cause.
+void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
+  constexpr double kMaxStepRatio = 1.25;
+  constexpr double kMaxStepMemoryMb = 4096;
+  if (subjects.front().train_step_ms.empty()) return;
+  out << std::setprecision(2) << "targets:\n";
+  if (subjects.size() == 2) {
+    const Subject &act = subjects[0], &variant = subjects[1];
+    const double ratio = PairedRatio(act.train_step_ms, variant.train_step_ms);
+    out << "  " << ToString(variant.variant) << "/act train step <= " << kMaxStepRatio << ": "
+        << ratio;
+    if (ratio <= kMaxStepRatio) {
+      out << " met\n";
+    } else {
+      const double attention_share =
+          Median(variant.attention_ms) / std::max(1e-9, Median(variant.train_step_ms));
+      double total_ms = 0, compute_ms = 0;
+      for (const auto& [name, ms] : variant.attention_op_ms) {
+        total_ms += ms;
+        if (name == "convolution") compute_ms += ms;
+      }
+      out << " short: the attention modules are " << std::setprecision(0) << 100 * attention_share
+          << "% of the step";
+      if (total_ms > 0) {
+        out << ", and " << 100 * (1 - compute_ms / total_ms)
+            << "% of their time goes to memory-bound ops (batch norm, elementwise, resampling, "
+               "softmax) over the future frames' activations, "
+            << 100 * compute_ms / total_ms << "% to convolutions";
+      }
+      out << std::setprecision(2) << "\n";
+    }
+  }
+  out << std::setprecision(0);
+  for (const Subject& s : subjects) {
+    if (s.step_peak_mb <= 0) continue;
+    out << "  " << ToString(s.variant) << " step tensor memory <= " << kMaxStepMemoryMb
+        << " MiB: " << s.step_peak_mb << " MiB";
+    if (s.step_peak_mb <= kMaxStepMemoryMb) {
+      out << " met\n";
+    } else if (s.attention_peak_mb > 0) {
+      out << " short: the attention modules' pass alone allocates " << s.attention_peak_mb
+          << " MiB (their activations over the future frames, kept for the backward)\n";
+    } else {
+      out << " short: activations of the backbone and transformer kept for the backward\n";
+    }
+  }
+  out << std::setprecision(1);
+}
+
 int RunBench(const BenchOptions& options, std::ostream& out) {
   if (options.num_cameras < 1 || options.num_cameras > kMaxBenchCameras) {
     throw PolicyConfigError("bench: --cameras must be 1..4");
@@ -290,6 +408,13 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       }
       if (options.time_batch_ms) batch_ms.push_back(options.time_batch_ms());
     }
+    // Where the attention modules' time goes, from one more pass under the profiler (CPU: the
+    // profiler sees CUDA kernels only as their launches).
+    for (Subject& s : subjects) {
+      if (s.variant != Variant::kAct && !device.is_cuda()) {
+        s.attention_op_ms = OpClassTimes([&] { TimeAttention(s, watch, precision); });
+      }
+    }
   }
   out << std::fixed << std::setprecision(1);
   for (const Subject& s : subjects) {
@@ -310,7 +435,17 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
           << " ms, optimizer " << Median(optimizer) << " ms";
       if (!s.attention_ms.empty()) {
         out << "; attention modules fwd+bwd " << Median(s.attention_ms) << " ms ("
-            << 100.0 * Median(s.attention_ms) / step_ms << "% of the step)";
+            << 100.0 * Median(s.attention_ms) / step_ms << "% of the step), allocating "
+            << s.attention_peak_mb << " MiB";
+      }
+      if (!s.attention_op_ms.empty()) {
+        double total_ms = 0;
+        for (const auto& [name, ms] : s.attention_op_ms) total_ms += ms;
+        out << "\n       attention modules by op (self time of one profiled pass):";
+        for (const auto& [name, ms] : s.attention_op_ms) {
+          out << " " << name << " " << std::setprecision(0) << 100.0 * ms / total_ms << "%"
+              << std::setprecision(1);
+        }
       }
       if (s.step_peak_mb > 0) {
         out << "\n       step: CPU tensor memory peak " << s.step_peak_mb << " MiB, of which "
@@ -334,6 +469,7 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     }
     out << "\n";
   }
+  PrintTargets(subjects, out);
   out << "process peak resident memory " << PeakResidentMemoryMb() << " MiB\n";
   return 0;
 }

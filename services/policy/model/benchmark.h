@@ -38,8 +38,11 @@ struct BenchOptions {
 /// the variant is ACT) the chosen variant, inference p50/p99/mean [ms], the training step time
 /// [ms] at the batch size with its breakdown (batch assembly when time_batch_ms is set,
 /// forward, backward, optimizer; the attention modules' forward + backward share) and the CPU
-/// tensor memory the step allocates (TensorMemoryMeter) [MiB], then the variant/ACT ratios and
-/// the process's peak resident memory. The two models are timed in
+/// tensor memory the step allocates (TensorMemoryMeter) [MiB]; on CPU where the attention
+/// modules' time goes, by op class, from one profiled pass; then the variant/ACT ratios, the
+/// throughput targets (variant/ACT step <= 1.25, step tensor memory <= 4 GiB), each "met" or
+/// "short" with its measured cause, and the process's peak resident memory. The two models are
+/// timed in
 /// alternation, pass by pass, and the ratio is the median over back-to-back pairs, so that it
 /// holds on a loaded machine. With `tracking`, instead trains a small model on the synthetic
 /// scene with L_att, with L_att on detached targets and without L_att, and prints the tracking

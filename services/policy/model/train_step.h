@@ -28,6 +28,18 @@ std::unique_ptr<torch::optim::AdamW> MakeOptimizer(MsactModel& model, const Lear
 /// Plain values of one step's losses (for logs and CSV).
 struct LossValues {
   double total = 0, reconstruction = 0, kl = 0, attention = 0;
+
+  /// Field-wise sum and quotient: means over steps or batches.
+  LossValues& operator+=(const LossValues& other) {
+    total += other.total;
+    reconstruction += other.reconstruction;
+    kl += other.kl;
+    attention += other.attention;
+    return *this;
+  }
+  LossValues operator/(double n) const {
+    return {total / n, reconstruction / n, kl / n, attention / n};
+  }
 };
 LossValues ToValues(const LossTerms& terms);
 

@@ -52,22 +52,18 @@ std::string RunJson(const TrainConfig& c) {
 
 LossValues Validate(MsactModel& model, const std::vector<TrainingBatch>& batches,
                     const torch::Device& device, Precision precision) {
-  LossValues mean;
+  LossValues sum;
   model->eval();
   {
     torch::NoGradGuard no_grad;
     const AutocastScope autocast(precision, device);
     for (const auto& cpu_batch : batches) {
       const TrainingBatch batch = ToDevice(cpu_batch, device);
-      const LossValues v = ToValues(model->ComputeLoss(model->Forward(batch.input), batch.targets));
-      mean.total += v.total / batches.size();
-      mean.reconstruction += v.reconstruction / batches.size();
-      mean.kl += v.kl / batches.size();
-      mean.attention += v.attention / batches.size();
+      sum += ToValues(model->ComputeLoss(model->Forward(batch.input), batch.targets));
     }
   }
   model->train();
-  return mean;
+  return batches.empty() ? sum : sum / static_cast<double>(batches.size());
 }
 
 // What a run trains: the model and optimizer from the checkpoint when resuming (its settings

@@ -19,16 +19,13 @@ TrainingLog::TrainingLog(const std::filesystem::path& out_dir, bool append)
 }
 
 void TrainingLog::AddStep(const LossValues& losses) {
-  sum_.total += losses.total;
-  sum_.reconstruction += losses.reconstruction;
-  sum_.kl += losses.kl;
-  sum_.attention += losses.attention;
+  sum_ += losses;
   ++steps_;
 }
 
 LossValues TrainingLog::WriteTrainRow(int64_t step, double elapsed_s) {
   const double n = static_cast<double>(std::max<int64_t>(steps_, 1));
-  const LossValues mean{sum_.total / n, sum_.reconstruction / n, sum_.kl / n, sum_.attention / n};
+  const LossValues mean = sum_ / n;
   WriteRow(step, "train", mean, elapsed_s);
   sum_ = LossValues();
   steps_ = 0;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 namespace msact::policy {
 namespace {
 
@@ -16,6 +18,42 @@ TEST(PairedRatioTest, IsTheMedianOfBackToBackRatiosWhateverTheLoadDoes) {
 TEST(PairedRatioTest, IgnoresUnpairedPassesAndIsZeroWithoutPairs) {
   EXPECT_NEAR(PairedRatio({10, 20}, {30, 40, 50}), 2.0, 1e-12);  // ratios 3 and 2: median 2
   EXPECT_EQ(PairedRatio({}, {1}), 0.0);
+}
+
+// A toy run (tiny model, 48x64, batch 2): every part of the report is there, and the targets
+// are judged on the figures the run measured.
+TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
+  BenchOptions options;
+  options.image_height_px = 48;
+  options.image_width_px = 64;
+  options.warmup_iterations = 0;
+  options.iterations = 2;
+  options.train_batch_size = 2;
+  options.train_iterations = 2;
+  options.threads = 1;
+  options.model_config_json = MSACT_SOURCE_DIR "/config/models/tiny.json";
+  std::ostringstream out;
+  ASSERT_EQ(RunBench(options, out), 0);
+  const std::string report = out.str();
+  const auto has = [&](const std::string& part) { return report.find(part) != std::string::npos; };
+  EXPECT_TRUE(has("attention modules fwd+bwd")) << report;
+  EXPECT_TRUE(has("attention modules by op (self time of one profiled pass): ")) << report;
+  EXPECT_TRUE(has(" convolution ")) << report;
+  EXPECT_TRUE(has(" batch norm ")) << report;
+  // The shares of the op classes add up to the whole pass.
+  const size_t by_op = report.find("by op (self time of one profiled pass):");
+  std::istringstream shares(report.substr(by_op, report.find('\n', by_op) - by_op));
+  double sum = 0;
+  for (std::string word; shares >> word;) {
+    if (word.size() > 1 && word.back() == '%') sum += std::stod(word);
+  }
+  EXPECT_NEAR(sum, 100, 4) << report;
+  EXPECT_TRUE(has("targets:\n  msact/act train step <= 1.25: ")) << report;
+  // A toy model fits the memory target by far.
+  EXPECT_TRUE(has("  act step tensor memory <= 4096 MiB: ")) << report;
+  const size_t memory = report.find("  msact step tensor memory <= 4096 MiB: ");
+  ASSERT_NE(memory, std::string::npos) << report;
+  EXPECT_NE(report.find(" met\n", memory), std::string::npos) << report;
 }
 
 }  // namespace

@@ -7,6 +7,16 @@
 namespace msact::policy {
 namespace {
 
+TEST(TrainStepTest, LossValuesSumAndDivideFieldByField) {
+  LossValues sum{1, 2, 3, 4};
+  sum += LossValues{10, 20, 30, 40};
+  const LossValues mean = sum / 2;
+  EXPECT_DOUBLE_EQ(mean.total, 5.5);
+  EXPECT_DOUBLE_EQ(mean.reconstruction, 11);
+  EXPECT_DOUBLE_EQ(mean.kl, 16.5);
+  EXPECT_DOUBLE_EQ(mean.attention, 22);
+}
+
 TEST(TrainStepTest, OptimizerGivesBackboneAndAttentionTheirOwnLearningRates) {
   MsactModel dut(TinyConfig(Variant::kMsact, 1));
   const auto optimizer = MakeOptimizer(dut, LearningRates{1e-3, 2e-3, 3e-3}, 1e-4);

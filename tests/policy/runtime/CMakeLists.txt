@@ -1,10 +1,14 @@
 msact_add_test(NAME policy_runtime_test
   SOURCES
+    attention_viz_test.cc
     inference_worker_test.cc
     observation_assembler_test.cc
     policy_service_test.cc
     temporal_ensembler_test.cc
-  LIBS msact_policy_runtime LABELS policy tsan)  # tsan: the inference worker (deploy/check)
+  LIBS msact_policy_runtime opencv_core opencv_imgcodecs
+  LABELS policy tsan)  # tsan: the inference worker (deploy/check)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+target_include_directories(policy_runtime_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 if(TARGET msact-policy AND TARGET msact-sim)
   find_package(nlohmann_json REQUIRED)
@@ -18,6 +22,6 @@ if(TARGET msact-policy AND TARGET msact-sim)
 endif()
 
 if(TARGET msact_policy_engine)
-  msact_add_test(NAME policy_engine_test SOURCES policy_engine_test.cc
+  msact_add_test(NAME policy_engine_test SOURCES policy_engine_test.cc serve_command_test.cc
                  LIBS msact_policy_engine msact_policy_model LABELS policy)
 endif()

@@ -236,7 +236,7 @@ void ExpectRoundTripAndWireChecks(const Msg& original) {
   }
 }
 
-TEST(LcmMessagesTest, EveryTypeRoundTripsAndRejectsTruncation) {
+TEST(LcmWireCheckTest, EveryTypeRoundTripsAndRejectsTruncation) {
   ExpectRoundTripAndWireChecks(MakeImage());
   ExpectRoundTripAndWireChecks(MakeState());
   ExpectRoundTripAndWireChecks(MakeCommand());
@@ -251,7 +251,7 @@ TEST(LcmMessagesTest, EveryTypeRoundTripsAndRejectsTruncation) {
   ExpectRoundTripAndWireChecks(MakeSimStatus());
 }
 
-TEST(LcmMessagesTest, EveryDefinitionIsEmbedded) {
+TEST(LcmWireCheckTest, EveryDefinitionIsEmbedded) {
   EXPECT_EQ(EmbeddedLcmTypeNames(),
             "action_chunk_t,arm_command_t,arm_state_t,attention_points_t,image_t,"
             "modality_attention_t,policy_status_t,recorder_control_t,recorder_status_t,"
@@ -268,7 +268,7 @@ void WriteBigEndian32(std::vector<uint8_t>* buffer, size_t offset, int32_t value
   for (int i = 0; i < 4; ++i) (*buffer)[offset + i] = static_cast<uint8_t>(v >> (24 - 8 * i));
 }
 
-TEST(LcmMessagesTest, ForgedLengthsAreRejectedBeforeDecode) {
+TEST(LcmWireCheckTest, ForgedLengthsAreRejectedBeforeDecode) {
   std::vector<uint8_t> buffer = Encode(MakeImage());
   ASSERT_EQ(CheckLcmWireFormat("image_t", buffer.data(), buffer.size()), "");
   // A huge claimed length would make decode() allocate gigabytes before failing.
@@ -281,7 +281,7 @@ TEST(LcmMessagesTest, ForgedLengthsAreRejectedBeforeDecode) {
   EXPECT_NE(CheckLcmWireFormat("image_t", buffer.data(), buffer.size()), "");
 }
 
-TEST(LcmMessagesTest, RandomBytesNeverPassAsAMessage) {
+TEST(LcmWireCheckTest, RandomBytesNeverPassAsAMessage) {
   std::mt19937 rng(1234);
   const std::vector<uint8_t> valid = Encode(MakeChunk());
   int accepted = 0;

@@ -1,3 +1,5 @@
+// EpisodeWriter (episode_writer.cc): ACT's layout, crash and full-disk safety; read back by
+// EpisodeReader.
 #include "services/common/episode_io.h"
 
 #include <gtest/gtest.h>
@@ -12,6 +14,7 @@
 #include "services/common/hdf5_handle.h"
 #include "services/common/image_codec.h"
 #include "tests/common/act_layout.h"
+#include "tests/common/episode_fixture.h"
 #include "tests/common/test_support.h"
 
 namespace msact {
@@ -19,74 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kHeight = 48;
-constexpr int kWidth = 64;
-constexpr int kJoints = 14;
+using EpisodeWriterTest = EpisodeFileTest;
 
-class EpisodeIoTest : public ::testing::Test {
- protected:
-  static EpisodeLayout Layout(ImageStorage storage) {
-    EpisodeLayout layout;
-    layout.camera_names = {"top", "front"};
-    layout.image_height = kHeight;
-    layout.image_width = kWidth;
-    layout.num_joints = kJoints;
-    layout.storage = storage;
-    layout.jpeg_quality = 95;
-    return layout;
-  }
-
-  // Deterministic content per tick and camera: smooth, so JPEG error is small.
-  static Image Frame(int tick, int camera) {
-    Image image(kWidth, kHeight, PixelFormat::kRgb8);
-    for (int y = 0; y < kHeight; ++y) {
-      for (int x = 0; x < kWidth; ++x) {
-        uint8_t* p = &image.data[(y * kWidth + x) * 3];
-        p[0] = static_cast<uint8_t>((x * 4 + tick) % 256);
-        p[1] = static_cast<uint8_t>((y * 5 + camera * 60) % 256);
-        p[2] = static_cast<uint8_t>(tick % 256);
-      }
-    }
-    return image;
-  }
-
-  static std::vector<float> Joints(int tick, float offset) {
-    std::vector<float> values(kJoints);
-    for (int j = 0; j < kJoints; ++j) values[j] = offset + 0.01f * tick + 0.1f * j;
-    return values;
-  }
-
-  // Writes ticks [0, ticks) and returns the writer (not closed).
-  static void AppendTicks(EpisodeWriter* writer, int first, int ticks) {
-    for (int t = first; t < first + ticks; ++t) {
-      const std::vector<float> qpos = Joints(t, 0), qvel = Joints(t, 1), effort = Joints(t, 2),
-                               action = Joints(t, 3);
-      const Image top = Frame(t, 0), front = Frame(t, 1);
-      EpisodeTick tick;
-      tick.utime = 1'000'000 + t * 20'000;
-      tick.qpos = qpos.data();
-      tick.qvel = qvel.data();
-      tick.effort = effort.data();
-      tick.action = action.data();
-      tick.frames.push_back({top.data.data(), top.data.size(), false, tick.utime - 3000, false});
-      tick.frames.push_back(
-          {front.data.data(), front.data.size(), false, tick.utime - 4000, t % 7 == 0});
-      writer->Append(tick);
-    }
-  }
-
-  std::string Path(const std::string& name) const { return dir_ / name; }
-
-  testing::ScopedTempDir dir_{"msact_episode_io"};
-};
-
-double MeanAbsError(const Image& a, const Image& b) {
-  double sum = 0;
-  for (size_t i = 0; i < a.data.size(); ++i) sum += std::abs(a.data[i] - b.data[i]);
-  return sum / a.data.size();
-}
-
-TEST_F(EpisodeIoTest, RawEpisodeRoundTripsExactly) {
+TEST_F(EpisodeWriterTest, RawEpisodeRoundTripsExactly) {
   constexpr int kTicks = 300;
   const std::string path = Path("episode_0.hdf5");
   EpisodeMetadata metadata;
@@ -135,7 +73,7 @@ TEST_F(EpisodeIoTest, RawEpisodeRoundTripsExactly) {
   EXPECT_THROW(reader.ReadFrame("left_wrist", 0, nullptr), EpisodeFormatError);
 }
 
-TEST_F(EpisodeIoTest, JpegEpisodeFollowsAlohaCompressConvention) {
+TEST_F(EpisodeWriterTest, JpegEpisodeFollowsAlohaCompressConvention) {
   constexpr int kTicks = 250;
   const std::string path = Path("episode_1.hdf5");
   {
@@ -175,32 +113,8 @@ TEST_F(EpisodeIoTest, JpegEpisodeFollowsAlohaCompressConvention) {
   EXPECT_EQ(H5Sget_simple_extent_ndims(image_space.get()), 2);
 }
 
-// ALOHA's colours: cv2.imdecode (TurboJPEG decoding to "BGR") gives back the RGB array, as
-// act-plus-plus expects; an ordinary decoder sees red and blue swapped.
-TEST_F(EpisodeIoTest, JpegFramesFollowAlohasColoursSoCv2DecodesTheRgbArray) {
-  const std::string path = Path("episode_3.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 3);
-    dut.Close();
-  }
-  EpisodeReader reader(path);
-  EXPECT_EQ(reader.layout().jpeg_colour, JpegColour::kAloha);
-  const std::vector<uint8_t> stored = reader.ReadStoredFrame("top", 2);
-  ImageCodec codec;
-  Image as_cv2_reads_it;
-  codec.DecodeJpeg(stored.data(), stored.size(), PixelFormat::kBgr8, &as_cv2_reads_it);
-  as_cv2_reads_it.format = PixelFormat::kRgb8;
-  EXPECT_LT(MeanAbsError(as_cv2_reads_it, Frame(2, 0)), 4.0);
-  const Image as_a_viewer_shows_it = codec.DecodeJpeg(stored, PixelFormat::kRgb8);
-  EXPECT_GT(MeanAbsError(as_a_viewer_shows_it, Frame(2, 0)), 20.0);
-  Image read;
-  reader.ReadFrame("top", 2, &read);
-  EXPECT_LT(MeanAbsError(read, Frame(2, 0)), 4.0);
-}
-
 // A camera's JPEG: stored as sent in standard colours, re-encoded in ALOHA's; read back alike.
-TEST_F(EpisodeIoTest, CameraJpegIsStoredAsSentOrReencodedInAlohasColours) {
+TEST_F(EpisodeWriterTest, CameraJpegIsStoredAsSentOrReencodedInAlohasColours) {
   ImageCodec codec;
   const Image rgb = Frame(5, 0);
   const std::vector<uint8_t> camera_jpeg = codec.EncodeJpeg(ImageView::Of(rgb), 95);
@@ -238,32 +152,8 @@ TEST_F(EpisodeIoTest, CameraJpegIsStoredAsSentOrReencodedInAlohasColours) {
   }
 }
 
-// Which colours a compressed file without msact_jpeg_colour is in: ALOHA's own files (no msact
-// attributes at all) are ALOHA's; msact's format 1 wrote standard colours.
-TEST_F(EpisodeIoTest, CompressedFilesWithoutAColourAttributeAreReadByWhoWroteThem) {
-  const std::string path = Path("episode_4.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 2);
-    dut.Close();
-  }
-  SilenceHdf5Errors();
-  const auto remove_attribute = [&](const char* name) {
-    H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
-    ASSERT_GE(H5Adelete(file.get(), name), 0) << name;
-  };
-  remove_attribute("msact_jpeg_colour");
-  EXPECT_EQ(EpisodeReader(path).layout().jpeg_colour, JpegColour::kStandard);
-  remove_attribute("msact_format_version");
-  EpisodeReader aloha_file(path);
-  EXPECT_EQ(aloha_file.layout().jpeg_colour, JpegColour::kAloha);
-  Image read;
-  aloha_file.ReadFrame("top", 1, &read);
-  EXPECT_LT(MeanAbsError(read, Frame(1, 0)), 4.0);
-}
-
 // The layout ACT's and LeRobot's loaders read: names, shapes, dtypes and the `sim` attribute.
-TEST_F(EpisodeIoTest, LayoutMatchesActLoaders) {
+TEST_F(EpisodeWriterTest, LayoutMatchesActLoaders) {
   const std::string path = Path("episode_2.hdf5");
   EpisodeMetadata metadata;
   metadata.sim = true;
@@ -275,7 +165,7 @@ TEST_F(EpisodeIoTest, LayoutMatchesActLoaders) {
   testing::ExpectActRawLayout(path, 20, kJoints, {"top", "front"}, kHeight, kWidth);
 }
 
-TEST_F(EpisodeIoTest, CloseNeverReplacesAnExistingEpisode) {
+TEST_F(EpisodeWriterTest, CloseNeverReplacesAnExistingEpisode) {
   const std::string path = Path("episode_5.hdf5");
   std::ofstream(path) << "an episode recorded earlier";
   EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
@@ -292,89 +182,7 @@ TEST_F(EpisodeIoTest, CloseNeverReplacesAnExistingEpisode) {
   EXPECT_EQ(partial.num_ticks(), 5);
 }
 
-TEST_F(EpisodeIoTest, TruncatedFileIsReportedWithItsName) {
-  const std::string path = Path("episode_3.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 100);
-    dut.Close();
-  }
-  fs::resize_file(path, fs::file_size(path) / 2);
-  try {
-    EpisodeReader reader(path);
-    // Opening may succeed when the metadata survived; reading the lost half must not.
-    Image frame;
-    for (int64_t t = 0; t < reader.num_ticks(); ++t) reader.ReadFrame("front", t, &frame);
-    reader.ReadJointArray("action");
-    FAIL() << "a truncated file read without error";
-  } catch (const EpisodeFormatError& error) {
-    EXPECT_NE(std::string(error.what()).find(path), std::string::npos) << error.what();
-  }
-  EXPECT_THROW(EpisodeReader(Path("missing.hdf5")), EpisodeFormatError);
-  std::ofstream(Path("not_hdf5.hdf5")) << "hello";
-  EXPECT_THROW(EpisodeReader(Path("not_hdf5.hdf5")), EpisodeFormatError);
-}
-
-// #15.9: a 30 KB file whose datasets claim 40 million ticks (extents grown, no data written)
-// made verify allocate 2.2 GB and read for minutes, and train die of bad_alloc. The reader
-// now compares every claim with the storage behind it before allocating anything.
-TEST_F(EpisodeIoTest, HugeClaimedTickCountsAreRefusedBeforeAllocating) {
-  constexpr hsize_t kClaimedTicks = 40'000'000;
-  for (const bool complete : {true, false}) {
-    const std::string path = Path(complete ? "episode_0.hdf5" : "episode_1.hdf5");
-    std::string written;
-    {
-      EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
-      AppendTicks(&dut, 0, 3);
-      dut.Close();
-      written = path;
-    }
-    {
-      H5Handle file(H5Fopen(written.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
-      ASSERT_TRUE(file.valid());
-      for (const char* name :
-           {"/observations/qpos", "/observations/qvel", "/observations/effort", "/action",
-            "/observations/utime", "/observations/images/top", "/observations/images/front",
-            "/observations/image_utime/top", "/observations/image_utime/front",
-            "/observations/frame_dropped/top", "/observations/frame_dropped/front"}) {
-        H5Handle dataset(H5Dopen2(file.get(), name, H5P_DEFAULT));
-        ASSERT_TRUE(dataset.valid()) << name;
-        H5Handle space(H5Dget_space(dataset.get()));
-        std::vector<hsize_t> dims(H5Sget_simple_extent_ndims(space.get()));
-        H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-        dims[0] = kClaimedTicks;
-        ASSERT_GE(H5Dset_extent(dataset.get(), dims.data()), 0) << name;
-      }
-      const int64_t claimed = kClaimedTicks;
-      H5Handle attribute(H5Aopen(file.get(), "num_ticks", H5P_DEFAULT));
-      ASSERT_GE(H5Awrite(attribute.get(), H5T_NATIVE_INT64, &claimed), 0);
-      const uint8_t complete_flag = complete ? 1 : 0;
-      H5Handle complete_attribute(H5Aopen(file.get(), "msact_complete", H5P_DEFAULT));
-      H5Handle type(H5Aget_type(complete_attribute.get()));
-      ASSERT_GE(H5Awrite(complete_attribute.get(), type.get(), &complete_flag), 0);
-    }
-    ASSERT_LT(fs::file_size(written), 1u << 20) << "the corrupt file stays small";
-    if (complete) {
-      try {
-        EpisodeReader reader(written);
-        FAIL() << "opened a file claiming " << reader.num_ticks() << " ticks";
-      } catch (const EpisodeFormatError& error) {
-        EXPECT_NE(std::string(error.what()).find("claims 40000000 ticks"), std::string::npos)
-            << error.what();
-      }
-    } else {
-      // Unfinished: the count shrinks to what is stored, and those ticks still read.
-      EpisodeReader reader(written);
-      EXPECT_LE(reader.num_ticks(), 64);
-      EXPECT_GE(reader.num_ticks(), 3);
-      Image frame;
-      reader.ReadFrame("top", 2, &frame);
-      EXPECT_EQ(frame.data, Frame(2, 0).data);
-    }
-  }
-}
-
-TEST_F(EpisodeIoTest, WriterKilledMidEpisodeLeavesAReadablePartialFile) {
+TEST_F(EpisodeWriterTest, WriterKilledMidEpisodeLeavesAReadablePartialFile) {
   const std::string path = Path("episode_4.hdf5");
   const pid_t child = fork();
   ASSERT_GE(child, 0);
@@ -396,7 +204,7 @@ TEST_F(EpisodeIoTest, WriterKilledMidEpisodeLeavesAReadablePartialFile) {
   EXPECT_EQ(frame.data, Frame(99, 0).data);
 }
 
-TEST_F(EpisodeIoTest, MismatchedTickIsRejectedAndDiscardRemovesFile) {
+TEST_F(EpisodeWriterTest, MismatchedTickIsRejectedAndDiscardRemovesFile) {
   const std::string path = Path("episode_5.hdf5");
   EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
   const std::vector<float> joints(kJoints, 0.f);
@@ -413,7 +221,7 @@ TEST_F(EpisodeIoTest, MismatchedTickIsRejectedAndDiscardRemovesFile) {
   EXPECT_FALSE(fs::exists(path));
 }
 
-TEST_F(EpisodeIoTest, WriteFailureOnFullDiskIsAClearError) {
+TEST_F(EpisodeWriterTest, WriteFailureOnFullDiskIsAClearError) {
   // /dev/full accepts opens and fails every write with ENOSPC, as a full disk does.
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
   const std::string path = Path("episode_6.hdf5");

@@ -1,0 +1,55 @@
+#include "services/common/clock.h"
+
+#include <gtest/gtest.h>
+
+#include <ctime>
+
+namespace msact {
+namespace {
+
+TEST(ClockTest, SystemClockGivesEpochMicrosecondsAndSleepsToItsDeadline) {
+  SystemClock clock;
+  const int64_t before_s = static_cast<int64_t>(std::time(nullptr));
+  const int64_t utime = clock.NowUtime();
+  const int64_t after_s = static_cast<int64_t>(std::time(nullptr));
+  EXPECT_GE(utime / 1'000'000, before_s);  // microseconds since the epoch, not ns or ms
+  EXPECT_LE(utime / 1'000'000, after_s);
+  const int64_t start_ns = clock.MonotonicNs();
+  const int64_t deadline_ns = start_ns + 2'000'000;
+  clock.SleepUntilNs(deadline_ns);
+  EXPECT_GE(clock.MonotonicNs(), deadline_ns);
+  const int64_t past_ns = clock.MonotonicNs();
+  clock.SleepUntilNs(start_ns);  // already passed: returns at once, time does not go back
+  EXPECT_GE(clock.MonotonicNs(), past_ns);
+  EXPECT_EQ(&DefaultClock(), &DefaultClock());
+}
+
+TEST(ClockTest, FakeClockMovesOnlyWhenSleptOrAdvanced) {
+  FakeClock clock(5'000'000);
+  EXPECT_EQ(clock.NowUtime(), 5'000'000);
+  EXPECT_EQ(clock.MonotonicNs(), 0);
+  clock.SleepUntilNs(3'000'000);
+  EXPECT_EQ(clock.MonotonicNs(), 3'000'000);
+  EXPECT_EQ(clock.NowUtime(), 5'003'000);
+  clock.SleepUntilNs(1'000'000);  // a deadline in the past changes nothing
+  EXPECT_EQ(clock.MonotonicNs(), 3'000'000);
+  clock.AdvanceNs(500);
+  EXPECT_EQ(clock.MonotonicNs(), 3'000'500);
+  EXPECT_EQ(clock.NowUtime(), 5'003'000);  // utime has microsecond resolution
+}
+
+TEST(ClockTest, CpuTimesGrowWithWorkAndAThreadsNeverExceedsTheProcesss) {
+  const int64_t thread_start = ThreadCpuNs(), process_start = ProcessCpuNs();
+  volatile double sink = 0;
+  while (ThreadCpuNs() - thread_start < 20'000'000) {  // 20 ms of this thread's CPU
+    for (int i = 0; i < 10000; ++i) sink = sink + i * 0.5;
+  }
+  const int64_t thread_used = ThreadCpuNs() - thread_start;
+  const int64_t process_used = ProcessCpuNs() - process_start;
+  EXPECT_GE(thread_used, 20'000'000);
+  // getrusage rounds to microseconds and adjusts its user/system split: allow 0.1 ms.
+  EXPECT_GE(process_used + 100'000, thread_used);
+}
+
+}  // namespace
+}  // namespace msact
