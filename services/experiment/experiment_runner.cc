@@ -30,6 +30,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr char kRecordFile[] = "stage.json";
+constexpr double kRecordWallEveryS = 30;  // [s] how often a running stage's wall time is saved
 constexpr double kProgressIntervalS = 10;
 constexpr double kLockWaitS = 30;
 /// Starts every call's lines in a stage log.
@@ -366,7 +367,15 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
   }
   ChildProcess main(StageCommand(protocol_, stage, context_, resume), log);
   last_print_s_ = NowS();
+  double recorded_s = NowS();
   while (main.Running()) {
+    // A runner killed outright (SIGKILL, a session that ends) keeps the stage's wall time up to
+    // its last write, not only that of the runs that ended or were stopped.
+    if (NowS() - recorded_s >= kRecordWallEveryS) {
+      recorded_s = NowS();
+      record["wall_s"] = wall_before + (recorded_s - started_s);
+      WriteJsonAtomically(dir / kRecordFile, record);
+    }
     if (stop_requested()) {
       main.Stop();
       if (policy) policy->Stop();

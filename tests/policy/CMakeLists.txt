@@ -3,7 +3,6 @@
 msact_add_test(NAME policy_model_test
   SOURCES
     model/backbone_test.cc
-    model/benchmark_test.cc
     model/checkpoint_test.cc
     model/host_memory_test.cc
     model/image_ops_test.cc
@@ -15,7 +14,10 @@ msact_add_test(NAME policy_model_test
     model/train_step_test.cc
     model/transformer_test.cc
   LIBS msact_policy_model LABELS policy)
-target_compile_definitions(policy_model_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The bench in its own process: it raises the peak resident memory HostMemoryTest measures.
+msact_add_test(NAME policy_bench_test SOURCES model/benchmark_test.cc
+               LIBS msact_policy_model LABELS policy)
+target_compile_definitions(policy_bench_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 msact_add_test(NAME synthetic_scene_test SOURCES model/synthetic_scene_test.cc
                LIBS msact_policy_model TIMEOUT 600 LABELS "policy;slow")
 if(TARGET msact_policy_train)

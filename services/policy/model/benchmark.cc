@@ -66,10 +66,15 @@ ModelInput RandomInput(const ModelConfig& c, int batch, const torch::Device& dev
 TrainingTargets RandomTargets(const ModelConfig& c, int batch, const torch::Device& device) {
   TrainingTargets targets;
   targets.actions = torch::randn({batch, c.chunk_size, c.num_joints}).to(device);
-  targets.is_pad = (torch::arange(c.chunk_size) >= c.chunk_size * 3 / 4)
-                       .unsqueeze(0)
-                       .expand({batch, c.chunk_size})
-                       .contiguous()
+  // As in a batch drawn from ACT's 400-tick sim episodes: sample b starts at tick
+  // (b + 1/2) * 400 / B, and the steps of its chunk past the episode's end are padding (13% of
+  // the steps at K = 100, B = 8).
+  constexpr int64_t kEpisodeTicks = 400;
+  const torch::Tensor start =
+      (torch::arange(batch, torch::kFloat64) + 0.5) * (static_cast<double>(kEpisodeTicks) / batch);
+  targets.is_pad = (start.floor().to(torch::kLong).unsqueeze(1) +
+                        torch::arange(c.chunk_size, torch::kLong).unsqueeze(0) >=
+                    kEpisodeTicks)
                        .to(device);
   for (int a = 0; a < c.num_attention_cameras(); ++a) {
     targets.future_frames.push_back(
@@ -140,7 +145,7 @@ double TimeTrainStep(Subject& s, Stopwatch& watch, Precision precision) {
 }
 
 // What the attention modules add to a training step: their forward over the current frames and
-// the future frames L_att counts (through the targets unless they are detached) and the
+// the B x K future frames of L_att (through the targets unless they are detached) and the
 // backward of that, timed alone on the step's inputs.
 double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
   const ModelConfig& c = s.model->config();
@@ -156,8 +161,7 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
         std::find(names.begin(), names.end(), c.attention_camera_names[a]) - names.begin());
     sum = sum + s.model->ExtractPoints(a, s.train_input.images[camera]).sum();
     const torch::Tensor& future = s.train_targets.future_frames[a];
-    const torch::Tensor flat =
-        future.flatten(0, 1).index_select(0, AttentionLossSteps(s.train_targets));
+    const torch::Tensor flat = future.flatten(0, 1);
     if (c.detach_attention_targets) {
       torch::NoGradGuard no_grad;
       s.model->ExtractPoints(a, flat);

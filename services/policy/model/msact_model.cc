@@ -33,10 +33,6 @@ torch::Tensor MaskedL1(const torch::Tensor& a, const torch::Tensor& b, const tor
 
 }  // namespace
 
-torch::Tensor AttentionLossSteps(const TrainingTargets& targets) {
-  return (~targets.is_pad).flatten().nonzero().squeeze(1);
-}
-
 MsactModelImpl::MsactModelImpl(const ModelConfig& config) : config_(config) {
   Validate(config_);
   if (config_.variant == Variant::kAct) config_.attention_camera_names.clear();
@@ -257,33 +253,28 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
           : torch::zeros({}, valid.options());
   loss.attention = torch::zeros({}, valid.options());
   // Without L_att (weight 0) the points of the K future frames are not extracted at all: they
-  // are most of a step's cost and would only be multiplied by 0. Steps past an episode's end
-  // (is_pad) have no future frame of their own (the dataset repeats the last one) and L_att
-  // leaves them out, so their frames are not run through the attention module either: that
-  // saves their share of its cost and keeps the repeated frame out of its batch statistics.
+  // are most of a step's cost and would only be multiplied by 0.
   if (c.num_attention_cameras() > 0 && c.attention_loss_weight > 0) {
     Check(static_cast<int>(targets.future_frames.size()) == c.num_attention_cameras(),
           "expected future frames for " + std::to_string(c.num_attention_cameras()) +
               " attention cameras");
-    const torch::Tensor valid_steps = AttentionLossSteps(targets);
     std::vector<torch::Tensor> per_camera;
-    for (int a = 0; a < c.num_attention_cameras() && valid_steps.size(0) > 0; ++a) {
+    for (int a = 0; a < c.num_attention_cameras(); ++a) {
       const torch::Tensor& frames = targets.future_frames[a];
       Check(frames.dim() == 5 && frames.size(0) == b && frames.size(1) == k && frames.size(2) == 3,
             "future frames must be (B, K, 3, h, w), got " + ShapeOf(frames));
-      const torch::Tensor valid_frames = frames.flatten(0, 1).index_select(0, valid_steps);
+      const auto flat = frames.reshape({b * k, 3, frames.size(3), frames.size(4)});
       torch::Tensor target;
       if (c.detach_attention_targets) {
         torch::NoGradGuard no_grad;
-        target = ExtractPoints(a, valid_frames);
+        target = ExtractPoints(a, flat);
       } else {
-        target = ExtractPoints(a, valid_frames);
+        target = ExtractPoints(a, flat);
       }
-      const torch::Tensor predicted =
-          output.future_points[a].reshape({b * k, c.num_points, 2}).index_select(0, valid_steps);
-      per_camera.push_back((predicted - target).abs().mean());
+      target = target.view({b, k, c.num_points, 2});
+      per_camera.push_back(MaskedL1(output.future_points[a], target, valid.view({b, k, 1, 1})));
     }
-    if (!per_camera.empty()) loss.attention = torch::stack(per_camera).mean();
+    loss.attention = torch::stack(per_camera).mean();
   }
   loss.total =
       loss.reconstruction + c.kl_weight * loss.kl + c.attention_loss_weight * loss.attention;

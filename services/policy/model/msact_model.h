@@ -30,10 +30,6 @@ struct TrainingTargets {
   std::vector<torch::Tensor> future_frames;
 };
 
-/// The steps L_att counts, as indices into the B x K steps of a batch flattened: those inside
-/// their episode (not is_pad). Only their future frames go through the attention modules.
-torch::Tensor AttentionLossSteps(const TrainingTargets& targets);
-
 /// Forward result. actions (B, K, J) normalised. Per attention camera: current_points (B, N, 2)
 /// extracted from the input frame, future_points (B, K, N, 2) predicted by the decoder, both
 /// (x, y) in [0, 1]. mu / logvar (B, latent_dim) only when the CVAE encoder ran (training).

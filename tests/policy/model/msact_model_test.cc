@@ -102,45 +102,6 @@ TEST_F(MsactModelTest, RejectsInputsThatDisagreeWithTheConfig) {
   EXPECT_THROW(dut->Forward(input), std::invalid_argument);
 }
 
-// In training (batch statistics in the attention module's normalisation) too: the frames of
-// padded steps are not looked at, so what they hold changes neither L_att nor its gradient.
-TEST_F(MsactModelTest, FramesOfPaddedStepsNeverReachTheAttentionModules) {
-  const ModelConfig c = TinyConfig(Variant::kMsact, 1);
-  MsactModel dut(c);
-  dut->train();
-  const TrainingTargets targets = RandomTargets(c, 2);
-  const torch::Tensor predicted = torch::rand({kBatch, c.chunk_size, c.num_points, 2});
-  ModelOutput out;
-  out.future_points = {predicted};
-  out.actions = torch::zeros({kBatch, c.chunk_size, c.num_joints});
-  const auto attention_loss_and_gradient = [&](const TrainingTargets& t) {
-    dut->zero_grad();
-    const torch::Tensor loss = dut->ComputeLoss(out, t).attention;
-    loss.backward();
-    std::vector<torch::Tensor> grads;
-    for (const auto& p : dut->parameters()) {
-      if (p.grad().defined()) grads.push_back(p.grad().clone());
-    }
-    return std::make_pair(loss.item<float>(), grads);
-  };
-  const auto [base_loss, base_grads] = attention_loss_and_gradient(targets);
-  ASSERT_FALSE(base_grads.empty()) << "L_att trains the attention module through its targets";
-  TrainingTargets changed = targets;
-  changed.future_frames = {targets.future_frames[0].clone()};
-  changed.future_frames[0].index_put_(
-      {torch::indexing::Slice(), torch::indexing::Slice(c.chunk_size - 2, torch::indexing::None)},
-      1.0);
-  const auto [loss, grads] = attention_loss_and_gradient(changed);
-  EXPECT_EQ(loss, base_loss);
-  ASSERT_EQ(grads.size(), base_grads.size());
-  for (size_t i = 0; i < grads.size(); ++i) EXPECT_TRUE(torch::equal(grads[i], base_grads[i]));
-  // A valid step's frame does count.
-  changed.future_frames[0].index_put_({torch::indexing::Slice(), 0}, 1.0);
-  EXPECT_NE(attention_loss_and_gradient(changed).first, base_loss);
-  // A batch of padding only has no L_att.
-  EXPECT_EQ(dut->ComputeLoss(out, RandomTargets(c, c.chunk_size)).attention.item<float>(), 0.0f);
-}
-
 TEST_F(MsactModelTest, MaskingExcludesPaddedStepsFromBothLosses) {
   const ModelConfig c = TinyConfig(Variant::kMsact, 1);
   MsactModel dut(c);
