@@ -10,10 +10,10 @@ namespace msact {
 namespace {
 
 TEST(ImageTest, PixelFormatsMatchTheWireAndKnowTheirBytesPerPixel) {
-  EXPECT_EQ(static_cast<int>(PixelFormat::kRgb8), image_t::PIXEL_FORMAT_RGB8);
-  EXPECT_EQ(static_cast<int>(PixelFormat::kBgr8), image_t::PIXEL_FORMAT_BGR8);
-  EXPECT_EQ(static_cast<int>(PixelFormat::kGray8), image_t::PIXEL_FORMAT_GRAY8);
-  EXPECT_EQ(static_cast<int>(PixelFormat::kJpeg), image_t::PIXEL_FORMAT_JPEG);
+  EXPECT_EQ(static_cast<int>(PixelFormat::kRgb8), +image_t::PIXEL_FORMAT_RGB8);
+  EXPECT_EQ(static_cast<int>(PixelFormat::kBgr8), +image_t::PIXEL_FORMAT_BGR8);
+  EXPECT_EQ(static_cast<int>(PixelFormat::kGray8), +image_t::PIXEL_FORMAT_GRAY8);
+  EXPECT_EQ(static_cast<int>(PixelFormat::kJpeg), +image_t::PIXEL_FORMAT_JPEG);
   EXPECT_EQ(BytesPerPixel(PixelFormat::kRgb8), 3);
   EXPECT_EQ(BytesPerPixel(PixelFormat::kBgr8), 3);
   EXPECT_EQ(BytesPerPixel(PixelFormat::kGray8), 1);
