@@ -7,9 +7,11 @@
 namespace msact::policy {
 
 /// Arithmetic of a model's matrix products and convolutions during a forward pass (training or
-/// inference). Weights, optimizer state, losses and every other operation stay float32:
-/// LibTorch's autocast casts the inputs of its lower-precision operations (linear, matmul, conv2d,
-/// bmm, ...) and nothing else.
+/// inference). LibTorch's autocast casts the inputs of its lower-precision operations (linear,
+/// matmul, conv2d, bmm, ...); their outputs carry the lower precision into the operations after
+/// them, up to the places where the model returns to float32: the attention modules' map, its
+/// normalisation and soft-argmax (spatial_attention.cc), and on CPU the CVAE encoder. Weights,
+/// optimizer state and losses stay float32.
 /// - kFloat32: no autocast (the default, bit-identical to a model without this setting).
 /// - kBfloat16: autocast to bfloat16 (CPUs with AVX-512 BF16 / AMX, and CUDA GPUs).
 /// - kFloat16: autocast to float16 (CUDA only).

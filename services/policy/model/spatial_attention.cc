@@ -24,6 +24,16 @@ torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
 // arithmetic up to summation order, differentiable). Elsewhere (CUDA) the module's own forward.
 constexpr int64_t kOneDnnMinFrames = 64;
 
+// Under autocast the convolutions' outputs are bfloat16 (or float16), and every operation after
+// them would run in it too. The attention map goes back to float32 before its resizing,
+// normalisation and soft-argmax: at T = 0.001 the logits span thousands, where bfloat16 rounds
+// to steps of 8 to 16, so pixels closer than a step tie and the next step is a factor of e^8 to
+// e^16 after the softmax: the points would move with the rounding. On CPU float32 is also the
+// faster type there (LibTorch 1.13's bfloat16 resampling and elementwise kernels are several
+// times slower).
+const c10::DispatchKeySet kAutocastKeys({c10::DispatchKey::AutocastCPU,
+                                         c10::DispatchKey::AutocastCUDA});
+
 torch::Tensor ForwardSmallConv(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
   if (!x.is_cpu() || x.size(0) >= kOneDnnMinFrames) return conv.forward(x);
   const auto& o = conv.options;
@@ -49,6 +59,9 @@ torch::Tensor SoftArgmax2d(const torch::Tensor& maps, double temperature) {
 }
 
 torch::Tensor ExpectedPixelCoordinates(const torch::Tensor& logits) {
+  // Autocast would run the expectation's product in bfloat16, i.e. points to 3 significant
+  // digits (0.3 px at 80 px).
+  const c10::impl::ExcludeDispatchKeyGuard no_autocast(kAutocastKeys);
   TORCH_CHECK(logits.dim() == 4 && logits.size(2) >= 2 && logits.size(3) >= 2,
               "soft-argmax needs (B, C, H, W) maps with H, W >= 2, got ", logits.sizes());
   const int64_t b = logits.size(0), c = logits.size(1), h = logits.size(2), w = logits.size(3);
@@ -99,7 +112,9 @@ torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
     x = ForwardStage(stage, x);
     stage_out.push_back(x);
   }
-  if (variant_ == Variant::kSa) return ForwardSmallConv(*query_projs_[0], stage_out.back());
+  if (variant_ == Variant::kSa) {
+    return ForwardSmallConv(*query_projs_[0], stage_out.back()).to(torch::kFloat32);
+  }
 
   // mean_s(Query_s * Key) / sqrt(HW) = Key * (sum_s Query_s) * scale: the same map with one
   // full-resolution product instead of three, and fewer full-resolution tensors kept for the
@@ -107,7 +122,7 @@ torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
   const int64_t h = images.size(2), w = images.size(3);
   torch::Tensor query_sum;
   for (size_t s = 0; s < stage_out.size(); ++s) {
-    torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]);
+    torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]).to(torch::kFloat32);
     if (query.size(2) != h || query.size(3) != w) {
       auto options = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w});
       if (query_resize_ == QueryResize::kBilinear) {
@@ -120,7 +135,7 @@ torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
     query_sum = s == 0 ? query : query_sum + query;
   }
   const double scale = 1.0 / (static_cast<double>(stage_out.size()) * std::sqrt(h * w));
-  return ForwardSmallConv(*key_proj_, input) * query_sum.mul_(scale);
+  return ForwardSmallConv(*key_proj_, input).to(torch::kFloat32) * query_sum.mul_(scale);
 }
 
 torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {

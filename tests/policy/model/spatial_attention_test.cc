@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/policy/model/precision.h"
 #include "tests/policy/model/tiny_model.h"
 
 namespace msact::policy {
@@ -43,6 +44,29 @@ TEST(SpatialAttentionTest, SoftArgmaxIsDifferentiable) {
             .item<double>() /
         (2 * kStep);
     EXPECT_NEAR(grad.view(-1)[i].item<double>(), numeric, 1e-6) << "pixel " << i;
+  }
+}
+
+// Under bfloat16 autocast only the convolutions run in bfloat16: the map, its soft-argmax and the
+// points are float32, and the expectation is the float32 one (a bfloat16 product would round
+// the points to 3 significant digits).
+TEST(SpatialAttentionTest, PointsStayFloat32UnderBfloat16Autocast) {
+  torch::manual_seed(7);
+  const torch::Tensor logits = torch::randn({2, 3, 9, 13}) * 3.0;
+  const torch::Tensor fp32 = ExpectedPixelCoordinates(logits);
+  const AutocastScope autocast(Precision::kBfloat16, torch::kCPU);
+  const torch::Tensor under_autocast = ExpectedPixelCoordinates(logits);
+  EXPECT_EQ(under_autocast.scalar_type(), torch::kFloat32);
+  EXPECT_TRUE(torch::allclose(under_autocast, fp32, 1e-6, 1e-7))
+      << (under_autocast.to(torch::kFloat32) - fp32).abs().max();
+  for (Variant variant : {Variant::kSa, Variant::kMsact}) {
+    const ModelConfig c = TinyConfig(variant, 1);
+    SpatialAttention dut(c);
+    dut->eval();
+    const torch::Tensor frames =
+        torch::rand({2, 3, c.attention_image_height_px, c.attention_image_width_px});
+    EXPECT_EQ(dut->FusedMap(frames).scalar_type(), torch::kFloat32) << ToString(variant);
+    EXPECT_EQ(dut->forward(frames).scalar_type(), torch::kFloat32) << ToString(variant);
   }
 }
 
