@@ -4,20 +4,19 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <set>
+#include <sstream>
 #include <vector>
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/cuda.h>
 #include <torch/torch.h>
-
-#include <functional>
-#include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "services/common/percentile.h"
 #include "services/policy/model/host_memory.h"
@@ -314,6 +313,16 @@ std::string LoadedBlasLibraries() {
   return out.empty() ? "unknown" : out;
 }
 
+// The sum of OpClassTimes' times [ms], of one class or of all (empty `op_class`).
+double OpTimeMs(const std::vector<std::pair<std::string, double>>& op_ms,
+                const std::string& op_class = "") {
+  double total_ms = 0;
+  for (const auto& [name, ms] : op_ms) {
+    if (op_class.empty() || name == op_class) total_ms += ms;
+  }
+  return total_ms;
+}
+
 // The training targets of the throughput issue this bench checks: met, or short with the
 // measured cause.
 void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
@@ -331,11 +340,8 @@ void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
     } else {
       const double attention_share =
           Median(variant.attention_ms) / std::max(1e-9, Median(variant.train_step_ms));
-      double total_ms = 0, compute_ms = 0;
-      for (const auto& [name, ms] : variant.attention_op_ms) {
-        total_ms += ms;
-        if (name == "convolution") compute_ms += ms;
-      }
+      const double total_ms = OpTimeMs(variant.attention_op_ms);
+      const double compute_ms = OpTimeMs(variant.attention_op_ms, "convolution");
       out << " short: the attention modules are " << std::setprecision(0) << 100 * attention_share
           << "% of the step";
       if (total_ms > 0) {
@@ -443,8 +449,7 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
             << s.attention_peak_mb << " MiB";
       }
       if (!s.attention_op_ms.empty()) {
-        double total_ms = 0;
-        for (const auto& [name, ms] : s.attention_op_ms) total_ms += ms;
+        const double total_ms = OpTimeMs(s.attention_op_ms);
         out << "\n       attention modules by op (self time of one profiled pass):";
         for (const auto& [name, ms] : s.attention_op_ms) {
           out << " " << name << " " << std::setprecision(0) << 100.0 * ms / total_ms << "%"
