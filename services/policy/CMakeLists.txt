@@ -31,6 +31,21 @@ target_include_directories(msact_policy_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(msact_policy_model
   PUBLIC torch nlohmann_json::nlohmann_json
   PRIVATE msact_project_options)
+# A training step allocates and frees the same few GB of activations every step. glibc's malloc
+# hands blocks that large back to the kernel on free and maps them afresh, and first touching a
+# fresh page costs more than the arithmetic: on this project's 2-core VM an 800x6x120x160 float
+# multiply takes 17 ms into a reused buffer and 950 ms into a new one. tcmalloc keeps freed
+# blocks for reuse. Sanitizer builds keep the sanitizer's allocator.
+if(NOT MSACT_SANITIZE)
+  find_library(MSACT_TCMALLOC_LIBRARY NAMES tcmalloc_minimal)
+  if(MSACT_TCMALLOC_LIBRARY)
+    target_link_libraries(msact_policy_model PUBLIC ${MSACT_TCMALLOC_LIBRARY})
+    target_compile_definitions(msact_policy_model PUBLIC MSACT_LINKS_TCMALLOC=1)
+  else()
+    message(STATUS "tcmalloc (libgoogle-perftools-dev) not found: LibTorch programs use glibc "
+                   "malloc, which makes CPU training several times slower")
+  endif()
+endif()
 
 # msact_policy_train: dataset pipeline and training loop; reads episodes through msact_common
 # (HDF5), which exists only when the services are built.

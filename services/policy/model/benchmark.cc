@@ -101,7 +101,7 @@ struct Subject {
   std::vector<double> attention_ms;  // the attention modules' share of a step, timed alone
   double step_peak_mb = 0, tensors_before_step_mb = 0;  // [MiB] CPU tensors (TensorMemoryMeter)
   double attention_peak_mb = 0;  // [MiB] what the attention modules' pass alone allocates
-  std::vector<std::pair<std::string, double>> attention_op_ms;  // by op class, one pass
+  std::vector<std::pair<std::string, double>> attention_op_ms;  // self time by op, one pass
 };
 
 Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::Device& device) {
@@ -188,9 +188,20 @@ std::string OpClass(const std::string& name) {
   return "elementwise + copies";
 }
 
-// One profiled run of `work` (LibTorch's legacy profiler): the self time [ms] of its ops summed
-// by OpClass, largest first. Self time: an op's duration less that of the ops it called.
-std::vector<std::pair<std::string, double>> OpClassTimes(const std::function<void()>& work) {
+using OpTimes = std::vector<std::pair<std::string, double>>;  // [ms] by name, largest first
+
+OpTimes SortedByTime(const std::map<std::string, double>& us_by_name) {
+  OpTimes sorted;
+  for (const auto& [name, us] : us_by_name) sorted.emplace_back(name, us / 1000.0);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
+  return sorted;
+}
+
+// One profiled run of `work` (LibTorch's legacy profiler): the self time [ms] of each op
+// (aten::native_batch_norm, ...), largest first. Self time: an op's duration less that of the
+// ops it called.
+OpTimes OpSelfTimes(const std::function<void()>& work) {
   std::stringstream trace;
   {
     torch::autograd::profiler::RecordProfile profile(trace);
@@ -212,22 +223,25 @@ std::vector<std::pair<std::string, double>> OpClassTimes(const std::function<voi
            : a.start_us != b.start_us ? a.start_us < b.start_us
                                       : a.duration_us > b.duration_us;
   });
-  std::map<std::string, double> by_class_us;
+  std::map<std::string, double> by_name_us;
   std::vector<const Event*> open;  // the enclosing ops of the current one, on one thread
   for (const Event& e : events) {
     while (!open.empty() && (open.back()->tid != e.tid ||
                              open.back()->start_us + open.back()->duration_us <= e.start_us)) {
       open.pop_back();
     }
-    if (!open.empty()) by_class_us[OpClass(open.back()->name)] -= e.duration_us;
-    by_class_us[OpClass(e.name)] += e.duration_us;
+    if (!open.empty()) by_name_us[open.back()->name] -= e.duration_us;
+    by_name_us[e.name] += e.duration_us;
     open.push_back(&e);
   }
-  std::vector<std::pair<std::string, double>> by_class;
-  for (const auto& [name, us] : by_class_us) by_class.emplace_back(name, us / 1000.0);
-  std::sort(by_class.begin(), by_class.end(),
-            [](const auto& a, const auto& b) { return a.second > b.second; });
-  return by_class;
+  return SortedByTime(by_name_us);
+}
+
+// `op_ms` summed by OpClass, largest first.
+OpTimes ByOpClass(const OpTimes& op_ms) {
+  std::map<std::string, double> by_class_us;
+  for (const auto& [name, ms] : op_ms) by_class_us[OpClass(name)] += 1000.0 * ms;
+  return SortedByTime(by_class_us);
 }
 
 double Median(const std::vector<double>& values) {
@@ -294,7 +308,8 @@ double PairedRatio(const std::vector<double>& a, const std::vector<double>& b) {
   return ratios.empty() ? 0 : Percentile(ratios, 50);
 }
 
-std::string LoadedBlasLibraries() {
+// The files mapped into this process whose names contain one of `name_parts`, or "none".
+std::string LoadedLibraries(const std::vector<std::string>& name_parts) {
   std::ifstream maps("/proc/self/maps");
   std::set<std::string> found;
   std::string line;
@@ -303,22 +318,20 @@ std::string LoadedBlasLibraries() {
     if (slash == std::string::npos) continue;
     const std::string path = line.substr(slash);
     const std::string file = path.substr(path.rfind('/') + 1);
-    if (file.find("blas") != std::string::npos || file.find("mkl") != std::string::npos ||
-        file.find("lapack") != std::string::npos) {
-      found.insert(path);
+    for (const std::string& part : name_parts) {
+      if (file.find(part) != std::string::npos) found.insert(path);
     }
   }
   std::string out;
   for (const auto& path : found) out += (out.empty() ? "" : ", ") + path;
-  return out.empty() ? "unknown" : out;
+  return out.empty() ? "none" : out;
 }
 
-// The sum of OpClassTimes' times [ms], of one class or of all (empty `op_class`).
-double OpTimeMs(const std::vector<std::pair<std::string, double>>& op_ms,
-                const std::string& op_class = "") {
+// The sum of OpSelfTimes' times [ms], of one class or of all (empty `op_class`).
+double OpTimeMs(const OpTimes& op_ms, const std::string& op_class = "") {
   double total_ms = 0;
   for (const auto& [name, ms] : op_ms) {
-    if (op_class.empty() || name == op_class) total_ms += ms;
+    if (op_class.empty() || OpClass(name) == op_class) total_ms += ms;
   }
   return total_ms;
 }
@@ -383,7 +396,9 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
   if (device.is_cuda() && !torch::cuda::is_available()) {
     throw PolicyConfigError("bench: --device " + options.device + " but CUDA is not available");
   }
-  out << "BLAS: " << LoadedBlasLibraries() << "\n"
+  const std::string allocator = LoadedLibraries({"tcmalloc", "jemalloc"});
+  out << "BLAS: " << LoadedLibraries({"blas", "mkl", "lapack"}) << "\n"
+      << "allocator: " << (allocator == "none" ? "glibc malloc" : allocator) << "\n"
       << "device " << options.device << ", threads " << torch::get_num_threads() << ", precision "
       << ToString(options.precision) << "\n";
   if (options.tracking) return RunTracking(options, out);
@@ -422,7 +437,7 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
     // profiler sees CUDA kernels only as their launches).
     for (Subject& s : subjects) {
       if (s.variant != Variant::kAct && !device.is_cuda()) {
-        s.attention_op_ms = OpClassTimes([&] { TimeAttention(s, watch, precision); });
+        s.attention_op_ms = OpSelfTimes([&] { TimeAttention(s, watch, precision); });
       }
     }
   }
@@ -451,9 +466,16 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       if (!s.attention_op_ms.empty()) {
         const double total_ms = OpTimeMs(s.attention_op_ms);
         out << "\n       attention modules by op (self time of one profiled pass):";
-        for (const auto& [name, ms] : s.attention_op_ms) {
+        for (const auto& [name, ms] : ByOpClass(s.attention_op_ms)) {
           out << " " << name << " " << std::setprecision(0) << 100.0 * ms / total_ms << "%"
               << std::setprecision(1);
+        }
+        out << "\n       largest ops:";
+        constexpr size_t kLargestOps = 6;
+        for (size_t i = 0; i < std::min(kLargestOps, s.attention_op_ms.size()); ++i) {
+          const auto& [name, ms] = s.attention_op_ms[i];
+          out << (i == 0 ? " " : ", ") << name << " " << std::setprecision(0)
+              << 100.0 * ms / total_ms << "%" << std::setprecision(1);
         }
       }
       if (s.step_peak_mb > 0) {

@@ -60,8 +60,9 @@ ModelConfig BenchModelConfig(Variant variant, const BenchOptions& options);
 /// intact. Pairs beyond the shorter vector are ignored; 0 when there are none.
 double PairedRatio(const std::vector<double>& a, const std::vector<double>& b);
 
-/// The BLAS/LAPACK shared objects mapped into this process (from /proc/self/maps), e.g.
-/// "/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3"; "unknown" when none is found.
-std::string LoadedBlasLibraries();
+/// The files mapped into this process (from /proc/self/maps) whose names contain one of
+/// `name_parts`, comma-separated: e.g. {"blas", "lapack"} gives
+/// "/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3, ..."; "none" when none is.
+std::string LoadedLibraries(const std::vector<std::string>& name_parts);
 
 }  // namespace msact::policy

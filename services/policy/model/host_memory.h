@@ -13,7 +13,10 @@ namespace msact::policy {
 /// threads share the main heap here: the policy service's inference thread ran a 4-camera ACT
 /// in 2.5 s with its own arena and 1.3 s without, as fast as the main thread. The process's
 /// resident memory then stays at its peak, which is what a training or serving process needs.
-/// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op.
+/// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op, and moot
+/// where the build links tcmalloc (services/policy/CMakeLists.txt), which keeps freed blocks for
+/// reuse itself and fragments less: the paper's MSACT training step at 240x320 peaked at 8.2 GB
+/// resident with tcmalloc and 14.4 GB with this setting.
 void KeepLargeHostBuffersForReuse();
 
 /// This process's peak resident memory since it started (VmHWM of /proc/self/status) [MiB];

@@ -20,6 +20,15 @@ TEST(PairedRatioTest, IgnoresUnpairedPassesAndIsZeroWithoutPairs) {
   EXPECT_EQ(PairedRatio({}, {1}), 0.0);
 }
 
+TEST(LoadedLibrariesTest, NamesTheMappedFilesThatMatch) {
+  EXPECT_NE(LoadedLibraries({"libc.so", "libc-"}).find("/libc"), std::string::npos);
+  EXPECT_EQ(LoadedLibraries({"no-such-library"}), "none");
+#ifdef MSACT_LINKS_TCMALLOC
+  // The build links tcmalloc into every LibTorch program; the linker must not have dropped it.
+  EXPECT_NE(LoadedLibraries({"tcmalloc"}), "none");
+#endif
+}
+
 // A toy run (tiny model, 48x64, batch 2): every part of the report is there, and the targets
 // are judged on the figures the run measured.
 TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
@@ -36,6 +45,7 @@ TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
   ASSERT_EQ(RunBench(options, out), 0);
   const std::string report = out.str();
   const auto has = [&](const std::string& part) { return report.find(part) != std::string::npos; };
+  EXPECT_TRUE(has("\nallocator: ")) << report;
   EXPECT_TRUE(has("attention modules fwd+bwd")) << report;
   EXPECT_TRUE(has("attention modules by op (self time of one profiled pass): ")) << report;
   EXPECT_TRUE(has(" convolution ")) << report;
@@ -48,6 +58,8 @@ TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
     if (word.size() > 1 && word.back() == '%') sum += std::stod(word);
   }
   EXPECT_NEAR(sum, 100, 4) << report;
+  // And the ops behind them, by LibTorch's name.
+  EXPECT_TRUE(has("\n       largest ops: aten::")) << report;
   EXPECT_TRUE(has("targets:\n  msact/act train step <= 1.25: ")) << report;
   // A toy model fits the memory target by far.
   EXPECT_TRUE(has("  act step tensor memory <= 4096 MiB: ")) << report;

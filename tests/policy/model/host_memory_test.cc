@@ -1,36 +1,42 @@
 #include "services/policy/model/host_memory.h"
 
 #include <gtest/gtest.h>
-#include <malloc.h>
+#include <sys/resource.h>
 #include <torch/torch.h>
 
-#include <cstdlib>
-#include <cstring>
 #include <vector>
 
 namespace msact::policy {
 namespace {
 
-// A block far above glibc's largest mmap threshold (32 MiB) comes from the heap once the
-// setting is made, and its memory stays in the process after free.
-TEST(HostMemoryTest, LargeBlocksComeFromTheHeapAndStayForReuse) {
-  KeepLargeHostBuffersForReuse();
-  constexpr size_t kBytes = size_t{96} << 20;
-  const size_t mapped_before = mallinfo2().hblkhd;
-  void* block = std::malloc(kBytes);
-  ASSERT_NE(block, nullptr);
-  std::memset(block, 1, kBytes);
-  EXPECT_LT(mallinfo2().hblkhd, mapped_before + kBytes) << "served by a fresh mmap";
-  std::free(block);
-  EXPECT_GE(mallinfo2().fordblks, kBytes) << "returned to the kernel instead of kept";
+// Minor page faults this process has taken so far.
+long MinorPageFaults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
 }
 
-// The peak covers a block larger than anything the process touched before.
+// A tensor far above glibc's largest mmap threshold (32 MiB), freed and allocated again, is
+// served from memory the process holds: touching it again takes almost none of the page faults
+// of a fresh mapping (one per 4 KiB page). Whichever allocator the build links: glibc's
+// malloc with the setting, or tcmalloc.
+TEST(HostMemoryTest, ALargeFreedTensorIsReusedWithoutPageFaults) {
+  KeepLargeHostBuffersForReuse();
+  constexpr int64_t kBytes = int64_t{96} << 20;
+  torch::ones({kBytes}, torch::kUInt8);
+  const long before = MinorPageFaults();
+  const torch::Tensor again = torch::full({kBytes}, 2, torch::kUInt8);
+  const long faults = MinorPageFaults() - before;
+  EXPECT_EQ(again[kBytes - 1].item<uint8_t>(), 2);
+  EXPECT_LT(faults, kBytes / 4096 / 10) << "the block was mapped afresh";
+}
+
+// The peak covers a block larger than anything the process holds or held.
 TEST(HostMemoryTest, PeakResidentMemoryCoversATouchedBlock) {
   const double before_mb = PeakResidentMemoryMb();
   ASSERT_GT(before_mb, 0);
-  constexpr size_t kBytes = size_t{512} << 20;
-  const std::vector<char> block(kBytes, 1);
+  const size_t bytes = static_cast<size_t>(before_mb + 400) << 20;
+  const std::vector<char> block(bytes, 1);
   EXPECT_GE(PeakResidentMemoryMb(), before_mb + 300) << "block of " << block.size();
 }
 
