@@ -227,7 +227,13 @@ void WriteReport(const Protocol& protocol) {
            << " |";
         for (const auto& [condition, episodes] : protocol.evaluation.conditions) {
           const EvalFigures d = eval_of(task, v.name, condition);
-          md << " " << (d.present ? Cell(d, d.successes.size() - 1) : "not run") << " |";
+          const bool planned =
+              std::find(v.conditions.begin(), v.conditions.end(), condition) != v.conditions.end();
+          md << " "
+             << (d.present ? Cell(d, d.successes.size() - 1)
+                 : planned ? "not run"
+                           : "not planned")
+             << " |";
           if (d.present) {
             results["tasks"][task]["disturbances"][condition][v.name] = {
                 {"episodes", d.episodes}, {"final_successes", d.successes.back()}};

@@ -72,6 +72,10 @@ name = "act"
 name = "msact"
 [[variant]]
 name = "sa"
+[[variant]]
+name = "sa_clean_only"
+model = "sa"
+conditions = []
 [evaluation]
 episodes = 10
 series_steps = [20]
@@ -113,6 +117,8 @@ TEST_F(ReportTest, DisturbancesAreReportedBesideTheCleanResult) {
   const std::string md = Report();
   EXPECT_NE(md.find("| act | " + Cell(6) + " | " + Cell(2) + " |"), std::string::npos) << md;
   EXPECT_NE(md.find("| msact | not run | not run |"), std::string::npos) << md;
+  // A condition the protocol does not evaluate a variant under is not a missing result.
+  EXPECT_NE(md.find("| sa_clean_only | not run | not planned |"), std::string::npos) << md;
 }
 
 TEST_F(ReportTest, AStageDirectoryOfAnotherProtocolStopsTheReport) {
