@@ -8,6 +8,17 @@
 namespace msact::policy {
 namespace {
 
+// A tiny attention module of one variant, in eval mode, and two random frames at its input size.
+struct TinyAttention {
+  explicit TinyAttention(Variant variant) : config(TinyConfig(variant, 1)), module(config) {
+    module->eval();
+    frames = torch::rand({2, 3, config.attention_image_height_px, config.attention_image_width_px});
+  }
+  ModelConfig config;
+  SpatialAttention module;
+  torch::Tensor frames;
+};
+
 TEST(SpatialAttentionTest, SoftArgmaxIsExactOnOneHotMaps) {
   torch::Tensor maps = torch::zeros({2, 3, 5, 7});
   maps.index_put_({0, 0, 3, 5}, 1.0);
@@ -60,13 +71,9 @@ TEST(SpatialAttentionTest, PointsStayFloat32UnderBfloat16Autocast) {
   EXPECT_TRUE(torch::allclose(under_autocast, fp32, 1e-6, 1e-7))
       << (under_autocast.to(torch::kFloat32) - fp32).abs().max();
   for (Variant variant : {Variant::kSa, Variant::kMsact}) {
-    const ModelConfig c = TinyConfig(variant, 1);
-    SpatialAttention dut(c);
-    dut->eval();
-    const torch::Tensor frames =
-        torch::rand({2, 3, c.attention_image_height_px, c.attention_image_width_px});
-    EXPECT_EQ(dut->FusedMap(frames).scalar_type(), torch::kFloat32) << ToString(variant);
-    EXPECT_EQ(dut->forward(frames).scalar_type(), torch::kFloat32) << ToString(variant);
+    TinyAttention dut(variant);
+    EXPECT_EQ(dut.module->FusedMap(dut.frames).scalar_type(), torch::kFloat32) << ToString(variant);
+    EXPECT_EQ(dut.module->forward(dut.frames).scalar_type(), torch::kFloat32) << ToString(variant);
   }
 }
 
@@ -75,13 +82,10 @@ TEST(SpatialAttentionTest, PointsStayFloat32UnderBfloat16Autocast) {
 TEST(SpatialAttentionTest, MsaFusesAtTheInputResolutionAndSaAtTheLastStages) {
   torch::manual_seed(5);
   for (Variant variant : {Variant::kSa, Variant::kMsact}) {
-    const ModelConfig c = TinyConfig(variant, 1);
-    SpatialAttention dut(c);
-    dut->eval();
-    const torch::Tensor frames =
-        torch::rand({2, 3, c.attention_image_height_px, c.attention_image_width_px});
-    const torch::Tensor map = dut->FusedMap(frames);
-    const torch::Tensor points = dut->forward(frames);
+    TinyAttention dut(variant);
+    const ModelConfig& c = dut.config;
+    const torch::Tensor map = dut.module->FusedMap(dut.frames);
+    const torch::Tensor points = dut.module->forward(dut.frames);
     EXPECT_EQ(map.size(1), c.num_points);
     if (variant == Variant::kMsact) {
       EXPECT_EQ(map.size(2), c.attention_image_height_px);
@@ -92,7 +96,8 @@ TEST(SpatialAttentionTest, MsaFusesAtTheInputResolutionAndSaAtTheLastStages) {
     ASSERT_EQ(points.sizes(), torch::IntArrayRef({2, c.num_points, 2}));
     EXPECT_TRUE(((points >= 0) & (points <= 1)).all().item<bool>());
     bool has_key = false;
-    for (const auto& item : dut->named_parameters()) has_key |= item.key() == "key_proj.weight";
+    for (const auto& item : dut.module->named_parameters())
+      has_key |= item.key() == "key_proj.weight";
     EXPECT_EQ(has_key, variant == Variant::kMsact);
   }
   EXPECT_THROW(SpatialAttention(TinyConfig(Variant::kAct, 1)), PolicyConfigError);
