@@ -31,11 +31,13 @@ target_include_directories(msact_policy_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(msact_policy_model
   PUBLIC torch nlohmann_json::nlohmann_json
   PRIVATE msact_project_options)
-# A training step allocates and frees the same few GB of activations every step. glibc's malloc
-# hands blocks that large back to the kernel on free and maps them afresh, and first touching a
-# fresh page costs more than the arithmetic: on this project's 2-core VM an 800x6x120x160 float
-# multiply takes 17 ms into a reused buffer and 950 ms into a new one. tcmalloc keeps freed
-# blocks for reuse. Sanitizer builds keep the sanitizer's allocator.
+# A training step allocates and frees the same few GB of activations every step. By default
+# glibc's malloc maps blocks that large afresh each time, and first touching a fresh page costs
+# more than the arithmetic: on this project's 2-core VM an 800x6x120x160 float multiply takes
+# 17 ms into a reused buffer and 950 ms into a new one. Kept in glibc's heap instead
+# (KeepLargeHostBuffersForReuse) they fragment it: the paper-size MSACT step peaked at 14.4 GB
+# resident that way, 8.1 GB with tcmalloc, which keeps freed blocks for reuse. Sanitizer builds
+# keep the sanitizer's allocator.
 if(NOT MSACT_SANITIZE)
   find_library(MSACT_TCMALLOC_LIBRARY NAMES tcmalloc_minimal)
   if(MSACT_TCMALLOC_LIBRARY)
