@@ -15,7 +15,7 @@ namespace msact::policy {
 /// resident memory then stays at its peak, which is what a training or serving process needs.
 /// Call once, early in main, before worker threads start. glibc only; elsewhere a no-op, and moot
 /// where the build links tcmalloc (services/policy/CMakeLists.txt), which keeps freed blocks for
-/// reuse itself and fragments less: the paper's MSACT training step at 240x320 peaked at 8.2 GB
+/// reuse itself and fragments less: the paper's MSACT training step at 240x320 peaked at 8.1 GB
 /// resident with tcmalloc and 14.4 GB with this setting.
 void KeepLargeHostBuffersForReuse();
 
