@@ -14,6 +14,7 @@ foreach(target torch torch_library torch_cpu torch_cpu_library c10 torch_cuda to
 endforeach()
 
 add_library(msact_policy_model
+  model/attention_map.cc
   model/backbone.cc
   model/benchmark.cc
   model/checkpoint.cc

@@ -2,6 +2,7 @@
 # runtime/ is added by tests/CMakeLists.txt. One executable per library keeps LibTorch links few.
 msact_add_test(NAME policy_model_test
   SOURCES
+    model/attention_map_test.cc
     model/backbone_test.cc
     model/checkpoint_test.cc
     model/host_memory_test.cc

@@ -100,7 +100,7 @@ SpatialAttentionImpl::SpatialAttentionImpl(const ModelConfig& c)
   fuse_norm_ = register_module("fuse_norm", torch::nn::BatchNorm2d(c.num_points));
 }
 
-torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
+AttentionMapFactors SpatialAttentionImpl::Factors(const torch::Tensor& images) {
   std::vector<torch::Tensor> stage_out;
   // oneDNN (large batches, see ForwardSmallConv) works in channels-last natively; given
   // channels-first it reorders every input and gradient.
@@ -112,51 +112,40 @@ torch::Tensor SpatialAttentionImpl::PreNormMap(const torch::Tensor& images) {
     x = ForwardStage(stage, x);
     stage_out.push_back(x);
   }
+  AttentionMapFactors factors;
+  factors.resize = query_resize_;
   if (variant_ == Variant::kSa) {
-    return ForwardSmallConv(*query_projs_[0], stage_out.back()).to(torch::kFloat32);
+    factors.queries.push_back(
+        ForwardSmallConv(*query_projs_[0], stage_out.back()).to(torch::kFloat32));
+    return factors;
   }
-
-  // mean_s(Query_s * Key) / sqrt(HW) = Key * (sum_s Query_s) * scale: the same map with one
-  // full-resolution product instead of three, and fewer full-resolution tensors kept for the
-  // backward pass (the L_att targets run this over B x K frames).
-  const int64_t h = images.size(2), w = images.size(3);
-  torch::Tensor query_sum;
   for (size_t s = 0; s < stage_out.size(); ++s) {
-    torch::Tensor query = ForwardSmallConv(*query_projs_[s], stage_out[s]).to(torch::kFloat32);
-    if (query.size(2) != h || query.size(3) != w) {
-      auto options = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w});
-      if (query_resize_ == QueryResize::kBilinear) {
-        options.mode(torch::kBilinear).align_corners(true);
-      } else {
-        options.mode(torch::kNearest);
-      }
-      query = F::interpolate(query, options);
-    }
-    query_sum = s == 0 ? query : query_sum + query;
+    factors.queries.push_back(ForwardSmallConv(*query_projs_[s], stage_out[s]).to(torch::kFloat32));
   }
-  const double scale = 1.0 / (static_cast<double>(stage_out.size()) * std::sqrt(h * w));
-  return ForwardSmallConv(*key_proj_, input).to(torch::kFloat32) * query_sum.mul_(scale);
+  factors.key = ForwardSmallConv(*key_proj_, input).to(torch::kFloat32);
+  factors.scale = 1.0 / (static_cast<double>(stage_out.size()) *
+                         std::sqrt(static_cast<double>(images.size(2) * images.size(3))));
+  return factors;
 }
 
 torch::Tensor SpatialAttentionImpl::FusedMap(const torch::Tensor& images) {
-  return fuse_norm_(PreNormMap(images));
+  const c10::impl::ExcludeDispatchKeyGuard no_autocast(kAutocastKeys);
+  return fuse_norm_(ComposeAttentionMap(Factors(images)));
 }
 
 torch::Tensor SpatialAttentionImpl::forward(const torch::Tensor& images) {
-  // BatchNorm2d then the soft-argmax's division by T, with 1/T folded into the normalisation's
-  // affine weight and bias: the same values and gradients, one full-resolution pass less.
   torch::nn::BatchNorm2dImpl& norm = *fuse_norm_;
   if (norm.is_training()) norm.num_batches_tracked += 1;
-  const double inverse_t = 1.0 / temperature_;
-  const torch::Tensor logits =
-      F::batch_norm(PreNormMap(images), norm.running_mean, norm.running_var,
-                    F::BatchNormFuncOptions()
-                        .weight(norm.weight * inverse_t)
-                        .bias(norm.bias * inverse_t)
-                        .training(norm.is_training())
-                        .momentum(norm.options.momentum())
-                        .eps(norm.options.eps()));
-  return ExpectedPixelCoordinates(logits);
+  const AttentionMapFactors factors = Factors(images);
+  const c10::impl::ExcludeDispatchKeyGuard no_autocast(kAutocastKeys);
+  const AttentionMapNorm map_norm{norm.weight,        norm.bias,
+                                  norm.running_mean,  norm.running_var,
+                                  norm.is_training(), norm.options.momentum().value(),
+                                  norm.options.eps(), temperature_};
+  // On CPU one kernel per frame and channel (see FusedAttentionPoints: over the L_att targets'
+  // hundreds of frames the composed ops spent most of the module's time in memory traffic).
+  return images.is_cpu() ? FusedAttentionPoints(factors, map_norm)
+                         : ComposedAttentionPoints(factors, map_norm);
 }
 
 }  // namespace msact::policy

@@ -3,6 +3,7 @@
 
 #include <torch/torch.h>
 
+#include "services/policy/model/attention_map.h"
 #include "services/policy/model/model_config.h"
 
 namespace msact::policy {
@@ -35,7 +36,8 @@ class SpatialAttentionImpl : public torch::nn::Module {
   torch::Tensor FusedMap(const torch::Tensor& images);
 
  private:
-  torch::Tensor PreNormMap(const torch::Tensor& images);  // FusedMap before the BatchNorm2d
+  // The stages, queries and key of `images`: the fused map's factors.
+  AttentionMapFactors Factors(const torch::Tensor& images);
   Variant variant_;
   double temperature_;
   QueryResize query_resize_;
