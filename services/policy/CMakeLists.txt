@@ -20,6 +20,7 @@ add_library(msact_policy_model
   model/checkpoint.cc
   model/host_memory.cc
   model/image_ops.cc
+  model/mac_counter.cc
   model/model_config.cc
   model/msact_model.cc
   model/position_encoding.cc

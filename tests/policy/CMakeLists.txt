@@ -7,6 +7,7 @@ msact_add_test(NAME policy_model_test
     model/checkpoint_test.cc
     model/host_memory_test.cc
     model/image_ops_test.cc
+    model/mac_counter_test.cc
     model/model_config_test.cc
     model/msact_model_test.cc
     model/position_encoding_test.cc

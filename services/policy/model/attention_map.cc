@@ -1,6 +1,7 @@
 #include "services/policy/model/attention_map.h"
 
 #include <ATen/Parallel.h>
+#include <ATen/record_function.h>
 
 #include <algorithm>
 #include <cmath>
@@ -235,10 +236,17 @@ ChannelAffine Normalisation(const MapGeometry& g, const AttentionMapNorm& norm,
       Scratch s(g);
       for (int64_t item = begin; item < end; ++item) {
         g.Map(item, s.qsum.data(), s.map.data(), s.rows.data());
+        // Float within a row (vectorised), double across rows and items.
         double sum = 0, sum_sq = 0;
-        for (float m : s.map) {
-          sum += m;
-          sum_sq += static_cast<double>(m) * m;
+        for (int64_t r = 0; r < g.height(); ++r) {
+          const float* m = s.map.data() + r * g.width();
+          float row = 0.f, row_sq = 0.f;
+          for (int64_t c = 0; c < g.width(); ++c) {
+            row += m[c];
+            row_sq += m[c] * m[c];
+          }
+          sum += row;
+          sum_sq += row_sq;
         }
         sums[2 * item] = sum;
         sums[2 * item + 1] = sum_sq;
@@ -292,7 +300,8 @@ float MaxOf(const float* v, int64_t n) {
 
 // exp(d) for d <= 0, and exactly 0 where float's exp is 0 (d < -103.97): at T = 0.001 almost
 // every pixel of a map lies thousands below its maximum, and the branch skips their exp.
-inline float ExpOrZero(float d) { return d > -104.f ? std::exp(d) : 0.f; }
+constexpr float kExpUnderflow = -104.f;
+inline float ExpOrZero(float d) { return d > kExpUnderflow ? std::exp(d) : 0.f; }
 
 // The soft-argmax of one item and what its backward pass needs: with p the softmax of the
 // logits over the pixels and m the map, the expected grid coordinate (x, y) in [0, 1] and the
@@ -312,7 +321,9 @@ ItemPoint SoftArgmax(const MapGeometry& g, const float* logits, const float* map
     const float* m = map + r * w;
     float row = 0.f, row_x = 0.f, row_m = 0.f, row_xm = 0.f;
     for (int64_t c = 0; c < w; ++c) {
-      const float e = ExpOrZero(l[c] - top);
+      const float d = l[c] - top;
+      if (!(d > kExpUnderflow)) continue;  // exp(d) = 0: adds nothing (most pixels at T = 0.001)
+      const float e = std::exp(d);
       const float x = static_cast<float>(c) * to_x;
       row += e;
       row_x += e * x;
@@ -341,11 +352,14 @@ void ItemLogits(const MapGeometry& g, const ChannelAffine& affine, int64_t item,
   for (int64_t i = 0; i < g.pixels(); ++i) s.logits[i] = a * s.map[i] + b;
 }
 
-class FusedPointsFunction : public torch::autograd::Function<FusedPointsFunction> {
+class FusedAttentionPointsFunction
+    : public torch::autograd::Function<FusedAttentionPointsFunction> {
  public:
   static torch::Tensor forward(AutogradContext* ctx, const c10::optional<torch::Tensor>& key_in,
                                torch::TensorList queries_in, const torch::Tensor& weight,
                                const torch::Tensor& bias, const FusedSettings& settings) {
+    // Named in profiles (the backward is named after the class).
+    RECORD_FUNCTION("msact::FusedAttentionPoints", std::vector<c10::IValue>());
     std::vector<torch::Tensor> factors{key_in ? key_in->contiguous() : torch::Tensor()};
     for (const auto& q : queries_in) factors.push_back(q.contiguous());
     const std::vector<torch::Tensor> queries(factors.begin() + 1, factors.end());
@@ -514,8 +528,9 @@ torch::Tensor FusedAttentionPoints(const AttentionMapFactors& factors,
               "CPU float32 key only");
   const c10::optional<torch::Tensor> key =
       factors.key.defined() ? c10::optional<torch::Tensor>(factors.key) : c10::nullopt;
-  return FusedPointsFunction::apply(key, torch::TensorList(factors.queries), norm.weight, norm.bias,
-                                    FusedSettings{factors.resize, factors.scale, norm});
+  return FusedAttentionPointsFunction::apply(key, torch::TensorList(factors.queries), norm.weight,
+                                             norm.bias,
+                                             FusedSettings{factors.resize, factors.scale, norm});
 }
 
 torch::Tensor ComposedAttentionPoints(const AttentionMapFactors& factors,

@@ -20,6 +20,7 @@
 
 #include "services/common/percentile.h"
 #include "services/policy/model/host_memory.h"
+#include "services/policy/model/mac_counter.h"
 #include "services/policy/model/msact_model.h"
 #include "services/policy/model/synthetic_scene.h"
 #include "services/policy/model/train_step.h"
@@ -102,6 +103,7 @@ struct Subject {
   double step_peak_mb = 0, tensors_before_step_mb = 0;  // [MiB] CPU tensors (TensorMemoryMeter)
   double attention_peak_mb = 0;  // [MiB] what the attention modules' pass alone allocates
   std::vector<std::pair<std::string, double>> attention_op_ms;  // self time by op, one pass
+  double step_gflop = 0, attention_gflop = 0;  // arithmetic of a step, of the attention pass
 };
 
 Subject MakeSubject(Variant variant, const BenchOptions& options, const torch::Device& device) {
@@ -178,6 +180,8 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
 // The class of a profiled op, for the breakdown of where the attention modules' time goes:
 // convolutions are compute; the rest move every activation through memory once per op.
 std::string OpClass(const std::string& name) {
+  // FusedAttentionPoints (attention_map.h), forward and backward.
+  if (name.find("FusedAttentionPoints") != std::string::npos) return "fused map + soft-argmax";
   if (name.find("conv") != std::string::npos) return "convolution";  // mkldnn, slow_conv2d, ...
   if (name.find("batch_norm") != std::string::npos) return "batch norm";
   if (name.find("upsample") != std::string::npos) return "resampling";
@@ -242,6 +246,13 @@ OpTimes ByOpClass(const OpTimes& op_ms) {
   std::map<std::string, double> by_class_us;
   for (const auto& [name, ms] : op_ms) by_class_us[OpClass(name)] += 1000.0 * ms;
   return SortedByTime(by_class_us);
+}
+
+// "237 GFLOP", "0.0234 GFLOP": three significant digits, whatever the size.
+std::string Gflop(double gflop) {
+  std::ostringstream text;
+  text << std::setprecision(3) << gflop << " GFLOP";
+  return text.str();
 }
 
 double Median(const std::vector<double>& values) {
@@ -355,13 +366,19 @@ void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
           Median(variant.attention_ms) / std::max(1e-9, Median(variant.train_step_ms));
       const double total_ms = OpTimeMs(variant.attention_op_ms);
       const double compute_ms = OpTimeMs(variant.attention_op_ms, "convolution");
-      out << " short: the attention modules are " << std::setprecision(0) << 100 * attention_share
+      out << " short:";
+      if (act.step_gflop > 0 && variant.step_gflop > 0) {
+        // The ratio the variant's arithmetic alone sets, were it done at ACT's FLOP rate.
+        out << " its step does " << std::setprecision(2) << variant.step_gflop / act.step_gflop
+            << "x ACT's arithmetic (" << Gflop(variant.step_gflop) << " vs "
+            << Gflop(act.step_gflop) << "), the ratio at ACT's FLOP rate;";
+      }
+      out << " the attention modules are " << std::setprecision(0) << 100 * attention_share
           << "% of the step";
       if (total_ms > 0) {
-        out << ", and " << 100 * (1 - compute_ms / total_ms)
-            << "% of their time goes to memory-bound ops (batch norm, elementwise, resampling, "
-               "softmax) over the future frames' activations, "
-            << 100 * compute_ms / total_ms << "% to convolutions";
+        out << ", " << 100 * compute_ms / total_ms << "% of their time in convolutions, "
+            << 100 * (1 - compute_ms / total_ms)
+            << "% in memory-bound passes over the future frames (fused map, batch norm, copies)";
       }
       out << std::setprecision(2) << "\n";
     }
@@ -375,7 +392,11 @@ void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
       out << " met\n";
     } else if (s.attention_peak_mb > 0) {
       out << " short: the attention modules' pass alone allocates " << s.attention_peak_mb
-          << " MiB (their activations over the future frames, kept for the backward)\n";
+          << " MiB (their activations over the future frames, kept for the backward)";
+      if (subjects.front().step_peak_mb > 0 && &s != &subjects.front()) {
+        out << ", beside ACT's step's " << subjects.front().step_peak_mb << " MiB";
+      }
+      out << "\n";
     } else {
       out << " short: activations of the backbone and transformer kept for the backward\n";
     }
@@ -433,6 +454,21 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       }
       if (options.time_batch_ms) batch_ms.push_back(options.time_batch_ms());
     }
+    // The arithmetic of a step and of the attention modules' pass, counted in one more pass
+    // each (not timed: the counter observes every op).
+    for (Subject& s : subjects) {
+      {
+        const MacCounter counter;
+        TimeTrainStep(s, watch, precision);
+        s.step_gflop = 2e-9 * static_cast<double>(counter.macs());
+      }
+      s.phases.pop_back();
+      if (s.variant != Variant::kAct) {
+        const MacCounter counter;
+        TimeAttention(s, watch, precision);
+        s.attention_gflop = 2e-9 * static_cast<double>(counter.macs());
+      }
+    }
     // Where the attention modules' time goes, from one more pass under the profiler (CPU: the
     // profiler sees CUDA kernels only as their launches).
     for (Subject& s : subjects) {
@@ -462,6 +498,14 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
         out << "; attention modules fwd+bwd " << Median(s.attention_ms) << " ms ("
             << 100.0 * Median(s.attention_ms) / step_ms << "% of the step), allocating "
             << s.attention_peak_mb << " MiB";
+      }
+      if (s.step_gflop > 0) {
+        out << "\n       step arithmetic (convolutions and matrix products): "
+            << Gflop(s.step_gflop) << ", " << Gflop(s.step_gflop / (step_ms / 1000.0)) << "/s";
+        if (s.attention_gflop > 0) {
+          out << "; attention modules " << Gflop(s.attention_gflop) << ", "
+              << Gflop(s.attention_gflop / (Median(s.attention_ms) / 1000.0)) << "/s";
+        }
       }
       if (!s.attention_op_ms.empty()) {
         const double total_ms = OpTimeMs(s.attention_op_ms);

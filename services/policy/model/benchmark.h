@@ -34,20 +34,21 @@ struct BenchOptions {
   int tracking_steps = 600;
 };
 
-/// Runs the benchmark, printing to `out`: the BLAS libraries loaded, then for ACT and (unless
-/// the variant is ACT) the chosen variant, inference p50/p99/mean [ms], the training step time
-/// [ms] at the batch size with its breakdown (batch assembly when time_batch_ms is set,
-/// forward, backward, optimizer; the attention modules' forward + backward share) and the CPU
-/// tensor memory the step allocates (TensorMemoryMeter) [MiB]; on CPU where the attention
-/// modules' time goes, by op class, from one profiled pass; then the variant/ACT ratios, the
-/// throughput targets (variant/ACT step <= 1.25, step tensor memory <= 4 GiB), each "met" or
-/// "short" with its measured cause, and the process's peak resident memory. The two models are
-/// timed in
-/// alternation, pass by pass, and the ratio is the median over back-to-back pairs, so that it
-/// holds on a loaded machine. With `tracking`, instead trains a small model on the synthetic
-/// scene with L_att, with L_att on detached targets and without L_att, and prints the tracking
-/// figure of each (see MeasureTracking). Returns a process exit code; configuration errors throw
-/// PolicyConfigError. Sets torch's global thread count. Call from one thread.
+/// Runs the benchmark, printing to `out`: the BLAS libraries loaded, then for ACT and (unless the
+/// variant is ACT) the chosen variant, inference p50/p99/mean [ms], the training step time [ms] at
+/// the batch size with its breakdown (batch assembly when time_batch_ms is set, forward, backward,
+/// optimizer; the attention modules' forward + backward share) and the CPU tensor memory the step
+/// allocates (TensorMemoryMeter) [MiB], and the arithmetic of a step and of the attention modules'
+/// pass (MacCounter) [GFLOP, GFLOP/s]; on CPU where the attention modules' time goes, by op class,
+/// from one profiled pass; then the variant/ACT ratios, the throughput targets (variant/ACT step <=
+/// 1.25, step tensor memory <= 4 GiB), each "met" or "short" with its measured cause (for the step
+/// ratio: the ratio of the two steps' arithmetic, the floor it cannot go below at ACT's FLOP rate),
+/// and the process's peak resident memory. The two models are timed in alternation, pass by pass,
+/// and the ratio is the median over back-to-back pairs, so that it holds on a loaded machine. With
+/// `tracking`, instead trains a small model on the synthetic scene with L_att, with L_att on
+/// detached targets and without L_att, and prints the tracking figure of each (see
+/// MeasureTracking). Returns a process exit code; configuration errors throw PolicyConfigError.
+/// Sets torch's global thread count. Call from one thread.
 int RunBench(const BenchOptions& options, std::ostream& out);
 
 /// The model `variant` the benchmark times: the paper's sizes (or model_config_json's) with

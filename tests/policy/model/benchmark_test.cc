@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <sstream>
 
 namespace msact::policy {
@@ -60,6 +61,20 @@ TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
   EXPECT_NEAR(sum, 100, 4) << report;
   // And the ops behind them, by LibTorch's name.
   EXPECT_TRUE(has("\n       largest ops: aten::")) << report;
+  // The arithmetic of each step: MSACT's is ACT's and the attention modules'.
+  constexpr const char* kArithmetic = "step arithmetic (convolutions and matrix products): ";
+  const size_t act_arithmetic = report.find(kArithmetic);
+  const size_t msact_arithmetic = report.find(kArithmetic, act_arithmetic + 1);
+  ASSERT_NE(msact_arithmetic, std::string::npos) << report;
+  const double act_gflop = std::stod(report.substr(act_arithmetic + std::strlen(kArithmetic)));
+  const double msact_gflop = std::stod(report.substr(msact_arithmetic + std::strlen(kArithmetic)));
+  const size_t attention = report.find("; attention modules ", msact_arithmetic);
+  ASSERT_NE(attention, std::string::npos) << report;
+  const double attention_gflop =
+      std::stod(report.substr(attention + std::strlen("; attention modules ")));
+  EXPECT_GT(act_gflop, 0) << report;
+  EXPECT_GT(attention_gflop, 0) << report;
+  EXPECT_GT(msact_gflop, act_gflop + 0.5 * attention_gflop) << report;
   EXPECT_TRUE(has("targets:\n  msact/act train step <= 1.25: ")) << report;
   // A toy model fits the memory target by far.
   EXPECT_TRUE(has("  act step tensor memory <= 4096 MiB: ")) << report;
