@@ -162,7 +162,7 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
         std::find(names.begin(), names.end(), c.attention_camera_names[a]) - names.begin());
     sum = sum + s.model->ExtractPoints(a, s.train_input.images[camera]).sum();
     const torch::Tensor& future = s.train_targets.future_frames[a];
-    const torch::Tensor flat = future.flatten(0, 1);
+    const torch::Tensor flat = AttentionTargetSteps(c, future).flatten(0, 1);
     if (c.detach_attention_targets) {
       torch::NoGradGuard no_grad;
       s.model->ExtractPoints(a, flat);
@@ -276,13 +276,15 @@ int RunTracking(const BenchOptions& options, std::ostream& out) {
     const char* label;
     double attention_loss_weight;
     bool detach_attention_targets;
+    int attention_target_stride;
   };
   for (const Row& row :
-       {Row{"with L_att:", 1.0, false}, Row{"with L_att, detached targets:", 1.0, true},
-        Row{"without L_att:", 0.0, false}}) {
+       {Row{"with L_att:", 1.0, false, 1}, Row{"with L_att, detached targets:", 1.0, true, 1},
+        Row{"with L_att every 4th step:", 1.0, false, 4}, Row{"without L_att:", 0.0, false, 1}}) {
     ModelConfig config = SmallSyntheticModelConfig(variant, scene);
     config.attention_loss_weight = row.attention_loss_weight;
     config.detach_attention_targets = row.detach_attention_targets;
+    config.attention_target_stride = std::min(row.attention_target_stride, config.chunk_size);
     const SyntheticTrainingResult r =
         TrainOnSyntheticScene(config, scene, options.tracking_steps, 8, kSyntheticSceneRates, 7);
     out << "  " << std::left << std::setw(30) << row.label << std::fixed << std::setprecision(3)

@@ -91,6 +91,8 @@ void Validate(const ModelConfig& c) {
               std::to_string(c.attention_stage_stride));
   Require(c.softmax_temperature > 0.0, "softmax_temperature must be positive");
   Require(c.kl_weight >= 0.0 && c.attention_loss_weight >= 0.0, "loss weights must be >= 0");
+  Require(c.attention_target_stride >= 1 && c.attention_target_stride <= c.chunk_size,
+          "attention_target_stride must be in [1, chunk_size]");
 }
 
 std::string ToJson(const ModelConfig& c) {
@@ -120,6 +122,7 @@ std::string ToJson(const ModelConfig& c) {
   j["kl_weight"] = c.kl_weight;
   j["attention_loss_weight"] = c.attention_loss_weight;
   j["detach_attention_targets"] = c.detach_attention_targets;
+  j["attention_target_stride"] = c.attention_target_stride;
   return j.dump(2);
 }
 
@@ -154,6 +157,7 @@ ModelConfig ModelConfigFromJson(const std::string& json_text) {
     ReadIfPresent(j, "kl_weight", &c.kl_weight);
     ReadIfPresent(j, "attention_loss_weight", &c.attention_loss_weight);
     ReadIfPresent(j, "detach_attention_targets", &c.detach_attention_targets);
+    ReadIfPresent(j, "attention_target_stride", &c.attention_target_stride);
   } catch (const json::exception& e) {
     throw PolicyConfigError(std::string("malformed model config JSON: ") + e.what());
   }

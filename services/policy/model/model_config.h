@@ -84,6 +84,12 @@ struct ModelConfig {
   /// gradient kept the points on the object in 5 of the 6 seeds tried, while with detached
   /// targets (one seed tried) they lost it by step ~175 (correlation ~0.1); hence the default.
   bool detach_attention_targets = false;
+  /// L_att compares the predicted and the re-extracted points at every s-th future step
+  /// (0, s, 2s, ... < K), s = attention_target_stride. 1 (default) is the paper's L_att over all
+  /// K steps. s > 1 is a cheaper approximation: the attention modules see K / s future frames
+  /// per sample (`msact-policy bench` measures the step, `bench --tracking` the points; its
+  /// effect on task success is unmeasured).
+  int attention_target_stride = 1;
 
   int num_attention_cameras() const {
     return variant == Variant::kAct ? 0 : static_cast<int>(attention_camera_names.size());

@@ -241,6 +241,11 @@ torch::Tensor MsactModelImpl::ExtractPoints(int attention_index, const torch::Te
       Normalise(at_attention_size ? frames : ResizeForAttention(ToUnitFloat(frames), config_)));
 }
 
+torch::Tensor AttentionTargetSteps(const ModelConfig& config, const torch::Tensor& per_step) {
+  if (config.attention_target_stride == 1) return per_step;
+  return per_step.slice(1, 0, c10::nullopt, config.attention_target_stride);
+}
+
 LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingTargets& targets) {
   const ModelConfig& c = config_;
   const torch::Tensor valid = (~targets.is_pad).to(torch::kFloat32);  // (B, K)
@@ -259,11 +264,13 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
           "expected future frames for " + std::to_string(c.num_attention_cameras()) +
               " attention cameras");
     std::vector<torch::Tensor> per_camera;
+    const torch::Tensor valid_steps = AttentionTargetSteps(c, valid);  // (B, K')
+    const int64_t steps = valid_steps.size(1);
     for (int a = 0; a < c.num_attention_cameras(); ++a) {
       const torch::Tensor& frames = targets.future_frames[a];
       Check(frames.dim() == 5 && frames.size(0) == b && frames.size(1) == k && frames.size(2) == 3,
             "future frames must be (B, K, 3, h, w), got " + ShapeOf(frames));
-      const auto flat = frames.reshape({b * k, 3, frames.size(3), frames.size(4)});
+      const auto flat = AttentionTargetSteps(c, frames).flatten(0, 1);
       torch::Tensor target;
       if (c.detach_attention_targets) {
         torch::NoGradGuard no_grad;
@@ -271,8 +278,9 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
       } else {
         target = ExtractPoints(a, flat);
       }
-      target = target.view({b, k, c.num_points, 2});
-      per_camera.push_back(MaskedL1(output.future_points[a], target, valid.view({b, k, 1, 1})));
+      target = target.view({b, steps, c.num_points, 2});
+      per_camera.push_back(MaskedL1(AttentionTargetSteps(c, output.future_points[a]), target,
+                                    valid_steps.view({b, steps, 1, 1})));
     }
     loss.attention = torch::stack(per_camera).mean();
   }

@@ -52,6 +52,10 @@ std::vector<std::string> ModalityNames(const ModelConfig& config);
 /// per camera.
 std::vector<int64_t> ModalityTokenCounts(const ModelConfig& config, int64_t feature_tokens);
 
+/// The future steps L_att uses, of a per-step tensor (B, K, ...): every
+/// config.attention_target_stride-th along dim 1, (B, ceil(K / stride), ...).
+torch::Tensor AttentionTargetSteps(const ModelConfig& config, const torch::Tensor& per_step);
+
 /// Scalar loss tensors (each 0-dim): total = reconstruction + kl_weight * kl +
 /// attention_loss_weight * attention. attention is 0 for kAct.
 struct LossTerms {
@@ -79,8 +83,8 @@ class MsactModelImpl : public torch::nn::Module {
 
   /// Masked L1 reconstruction (mean over non-padded step x joint entries), KL (sum over latent,
   /// mean over batch; 0 without mu), L_att (mean over non-padded step x point x coordinate
-  /// entries of every attention camera) against the points this model's attention modules
-  /// extract from targets.future_frames.
+  /// entries of every attention camera, at the steps of AttentionTargetSteps) against the points
+  /// this model's attention modules extract from targets.future_frames.
   LossTerms ComputeLoss(const ModelOutput& output, const TrainingTargets& targets);
 
   /// Points of attention camera `attention_index` for frames (M, 3, H, W) uint8/float [0, 1] at

@@ -22,6 +22,7 @@ struct TrainFlags {
   std::optional<int> chunk_size;
   std::optional<double> kl_weight;
   std::optional<double> attention_loss_weight;
+  std::optional<int> attention_target_stride;
   std::string precision = "fp32";
   std::string log_level = "info";
 };

@@ -59,8 +59,13 @@ TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
     if (word.size() > 1 && word.back() == '%') sum += std::stod(word);
   }
   EXPECT_NEAR(sum, 100, 4) << report;
-  // And the ops behind them, by LibTorch's name.
-  EXPECT_TRUE(has("\n       largest ops: aten::")) << report;
+  // And the ops behind them, by LibTorch's name (the fused map kernel by its own).
+  const size_t largest = report.find("\n       largest ops: ");
+  ASSERT_NE(largest, std::string::npos) << report;
+  const std::string largest_line =
+      report.substr(largest + 1, report.find('\n', largest + 1) - largest);
+  EXPECT_NE(largest_line.find("aten::"), std::string::npos) << report;
+  EXPECT_NE(largest_line.find("FusedAttentionPoints"), std::string::npos) << report;
   // The arithmetic of each step: MSACT's is ACT's and the attention modules'.
   constexpr const char* kArithmetic = "step arithmetic (convolutions and matrix products): ";
   const size_t act_arithmetic = report.find(kArithmetic);

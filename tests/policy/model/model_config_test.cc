@@ -15,11 +15,13 @@ TEST(ModelConfigTest, JsonRoundTripKeepsEveryField) {
   dut.query_resize = QueryResize::kNearest;
   dut.attention_stage_channels = {4, 8, 12};
   dut.detach_attention_targets = false;
+  dut.attention_target_stride = 3;
   const ModelConfig back = ModelConfigFromJson(ToJson(dut));
   EXPECT_EQ(ToJson(back), ToJson(dut));
   EXPECT_EQ(back.variant, Variant::kSa);
   EXPECT_EQ(back.query_resize, QueryResize::kNearest);
   EXPECT_FALSE(back.detach_attention_targets);
+  EXPECT_EQ(back.attention_target_stride, 3);
 }
 
 TEST(ModelConfigTest, RejectsInconsistentSettings) {
@@ -29,6 +31,11 @@ TEST(ModelConfigTest, RejectsInconsistentSettings) {
   dut = ModelConfig();
   dut.hidden_dim = 30;
   EXPECT_THROW(Validate(dut), PolicyConfigError);
+  for (int stride : {0, ModelConfig().chunk_size + 1}) {
+    dut = ModelConfig();
+    dut.attention_target_stride = stride;
+    EXPECT_THROW(Validate(dut), PolicyConfigError) << stride;
+  }
   EXPECT_THROW(ParseVariant("detr"), PolicyConfigError);
   EXPECT_THROW(ModelConfigFromJson("{not json"), PolicyConfigError);
   EXPECT_NO_THROW(Validate(ModelConfig()));

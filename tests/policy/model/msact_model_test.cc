@@ -244,6 +244,36 @@ TEST_F(MsactModelTest, WithoutAttentionLossTheFutureFramesAreNotUsed) {
   EXPECT_GT(loss.total.item<float>(), 0.0f);
 }
 
+// With attention_target_stride s, L_att is the masked L1 at future steps 0, s, 2s, ...: the
+// points re-extracted from those frames only, against the predictions for those steps.
+TEST_F(MsactModelTest, AttentionTargetStrideComparesEverySthFutureStep) {
+  ModelConfig c = TinyConfig(Variant::kMsact, 1);
+  c.attention_target_stride = 4;  // K = 6: steps 0 and 4
+  MsactModel dut(c);
+  dut->train();
+  const TrainingTargets targets = RandomTargets(c, 1);  // step 5 padded
+  const ModelOutput out = dut->Forward(RandomInput(c), &targets);
+  const LossTerms loss = dut->ComputeLoss(out, targets);
+
+  using torch::indexing::Slice;
+  const torch::Tensor frames = targets.future_frames[0].index({Slice(), Slice(0, 6, 4)});
+  ASSERT_EQ(frames.size(1), 2);
+  const torch::Tensor target =
+      dut->ExtractPoints(0, frames.flatten(0, 1)).view({kBatch, 2, c.num_points, 2});
+  const torch::Tensor predicted = out.future_points[0].index({Slice(), Slice(0, 6, 4)});
+  const torch::Tensor expected = (predicted - target).abs().mean();  // no padded step among them
+  EXPECT_NEAR(loss.attention.item<double>(), expected.item<double>(), 1e-6);
+
+  c.attention_target_stride = 1;
+  MsactModel all_steps(c);
+  torch::NoGradGuard no_grad;
+  for (auto& p : all_steps->named_parameters()) p.value().copy_(dut->named_parameters()[p.key()]);
+  all_steps->train();
+  EXPECT_GT(std::abs(all_steps->ComputeLoss(out, targets).attention.item<double>() -
+                     loss.attention.item<double>()),
+            1e-4);
+}
+
 TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {
   const ModelConfig c = TinyConfig(Variant::kMsact, 1);
   MsactModel dut(c);

@@ -27,18 +27,21 @@ TEST(TrainCommandTest, ModelSettingsGivenAsFlagsWinOverTheModelConfigFile) {
   testing::ScopedTempDir dir("msact_train_command");
   const std::string file = (dir.path() / "model.json").string();
   std::ofstream(file) << R"({"chunk_size": 50, "kl_weight": 20.0, "hidden_dim": 64,
-                             "attention_loss_weight": 2.0})";
+                             "attention_loss_weight": 2.0, "attention_target_stride": 5})";
   const TrainConfig from_file = Resolve({"--model-config", file});
   EXPECT_EQ(from_file.model.chunk_size, 50);
   EXPECT_EQ(from_file.model.kl_weight, 20.0);
   EXPECT_EQ(from_file.model.attention_loss_weight, 2.0);
   EXPECT_EQ(from_file.model.hidden_dim, 64);
+  EXPECT_EQ(from_file.model.attention_target_stride, 5);
 
-  const TrainConfig flags_win = Resolve({"--model-config", file, "--attention-loss-weight", "0",
-                                         "--kl-weight", "10", "--chunk-size", "20"});
+  const TrainConfig flags_win =
+      Resolve({"--model-config", file, "--attention-loss-weight", "0", "--kl-weight", "10",
+               "--chunk-size", "20", "--attention-target-stride", "2"});
   EXPECT_EQ(flags_win.model.attention_loss_weight, 0.0);
   EXPECT_EQ(flags_win.model.kl_weight, 10.0);
   EXPECT_EQ(flags_win.model.chunk_size, 20);
+  EXPECT_EQ(flags_win.model.attention_target_stride, 2);
   EXPECT_EQ(flags_win.model.hidden_dim, 64) << "what no flag names stays the file's";
 
   const TrainConfig defaults = Resolve({"--attention-loss-weight", "0"});
