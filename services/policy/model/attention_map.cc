@@ -230,13 +230,13 @@ ChannelAffine Normalisation(const MapGeometry& g, const AttentionMapNorm& norm,
   const int64_t channels = g.channels();
   ChannelAffine affine;
   if (norm.training) {
-    // Batch statistics: per item sums in double (millions of pixels a channel), then per channel.
+    // Batch statistics: per item sums (millions of pixels a channel), then per channel.
     std::vector<double> sums(2 * g.items());
     at::parallel_for(0, g.items(), 1, [&](int64_t begin, int64_t end) {
       Scratch s(g);
       for (int64_t item = begin; item < end; ++item) {
         g.Map(item, s.qsum.data(), s.map.data(), s.rows.data());
-        // Float within a row (vectorised), double across rows and items.
+        // In float within a row (vectorised), in double across rows and items.
         double sum = 0, sum_sq = 0;
         for (int64_t r = 0; r < g.height(); ++r) {
           const float* m = s.map.data() + r * g.width();
