@@ -1,7 +1,5 @@
 #include "services/common/clock.h"
 
-#include <sys/resource.h>
-
 #include <cerrno>
 #include <ctime>
 
@@ -39,12 +37,11 @@ int64_t ThreadCpuNs() {
 }
 
 int64_t ProcessCpuNs() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  const auto ns = [](const timeval& tv) {
-    return static_cast<int64_t>(tv.tv_sec) * 1'000'000'000 + int64_t{tv.tv_usec} * 1000;
-  };
-  return ns(usage.ru_utime) + ns(usage.ru_stime);
+  // Not getrusage: its user + system sum is rescaled from sampled ticks and held monotonic,
+  // and lagged the threads' own clocks by up to 0.2 ms under load.
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 }  // namespace msact

@@ -31,7 +31,8 @@ Clock& DefaultClock();
 /// [ns] CPU time the calling thread has used so far (CLOCK_THREAD_CPUTIME_ID): what a worker
 /// thread costs, for benchmarks and heartbeat metrics.
 int64_t ThreadCpuNs();
-/// [ns] CPU time the whole process has used so far, user + system, all threads.
+/// [ns] CPU time the whole process has used so far, user + system, all threads
+/// (CLOCK_PROCESS_CPUTIME_ID).
 int64_t ProcessCpuNs();
 
 /// A manually advanced clock for tests: sleeping advances time to the deadline at once, and

@@ -39,7 +39,9 @@ TEST(ClockTest, FakeClockMovesOnlyWhenSleptOrAdvanced) {
 }
 
 TEST(ClockTest, CpuTimesGrowWithWorkAndAThreadsNeverExceedsTheProcesss) {
-  const int64_t thread_start = ThreadCpuNs(), process_start = ProcessCpuNs();
+  // The process's interval encloses the thread's: read outside in.
+  const int64_t process_start = ProcessCpuNs();
+  const int64_t thread_start = ThreadCpuNs();
   volatile double sink = 0;
   while (ThreadCpuNs() - thread_start < 20'000'000) {  // 20 ms of this thread's CPU
     for (int i = 0; i < 10000; ++i) sink = sink + i * 0.5;
@@ -47,8 +49,9 @@ TEST(ClockTest, CpuTimesGrowWithWorkAndAThreadsNeverExceedsTheProcesss) {
   const int64_t thread_used = ThreadCpuNs() - thread_start;
   const int64_t process_used = ProcessCpuNs() - process_start;
   EXPECT_GE(thread_used, 20'000'000);
-  // getrusage rounds to microseconds and adjusts its user/system split: allow 0.1 ms.
-  EXPECT_GE(process_used + 100'000, thread_used);
+  // Both clocks count the running slice to the nanosecond (getrusage, used before, lagged by
+  // up to 0.2 ms under load).
+  EXPECT_GE(process_used, thread_used);
 }
 
 }  // namespace

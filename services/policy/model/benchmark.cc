@@ -248,10 +248,15 @@ OpTimes ByOpClass(const OpTimes& op_ms) {
   return SortedByTime(by_class_us);
 }
 
-// "237 GFLOP", "0.0234 GFLOP": three significant digits, whatever the size.
+// "1250 GFLOP", "237 GFLOP", "0.0234 GFLOP": at least three significant digits, no exponent.
 std::string Gflop(double gflop) {
   std::ostringstream text;
-  text << std::setprecision(3) << gflop << " GFLOP";
+  if (gflop >= 100) {
+    text << std::fixed << std::setprecision(0) << gflop;
+  } else {
+    text << std::setprecision(3) << gflop;
+  }
+  text << " GFLOP";
   return text.str();
 }
 
