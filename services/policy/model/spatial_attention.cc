@@ -6,8 +6,6 @@
 namespace msact::policy {
 namespace {
 
-namespace F = torch::nn::functional;
-
 torch::nn::Sequential ConvBnRelu(int64_t in, int64_t out, int64_t stride) {
   return torch::nn::Sequential(
       torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(stride).padding(1)),
