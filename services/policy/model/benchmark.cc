@@ -100,7 +100,10 @@ struct Subject {
   std::vector<double> forward_ms, train_step_ms;
   std::vector<StepTimings> phases;
   std::vector<double> attention_ms;  // the attention modules' share of a step, timed alone
-  double step_peak_mb = 0, tensors_before_step_mb = 0;  // [MiB] CPU tensors (TensorMemoryMeter)
+  // [MiB] CPU tensors (TensorMemoryMeter). The subjects live side by side: a step's peak counts
+  // this subject's own tensors only, those it holds between steps (held_mb: model, inputs,
+  // gradients, optimizer state) and those the step allocates, as a training process would.
+  double held_mb = 0, step_peak_mb = 0, tensors_before_step_mb = 0;
   double attention_peak_mb = 0;  // [MiB] what the attention modules' pass alone allocates
   std::vector<std::pair<std::string, double>> attention_op_ms;  // self time by op, one pass
   double step_gflop = 0, attention_gflop = 0;  // arithmetic of a step, of the attention pass
@@ -140,14 +143,16 @@ double TimeTrainStep(Subject& s, Stopwatch& watch, Precision precision) {
   watch.Start();
   TrainStep(s.model, *s.optimizer, s.train_input, s.train_targets, &phases);
   const double ms = watch.ElapsedMs();
-  s.step_peak_mb = std::max(s.step_peak_mb, TensorMemoryMeter::PeakMb());
+  s.step_peak_mb =
+      std::max(s.step_peak_mb, TensorMemoryMeter::PeakMb() - s.tensors_before_step_mb + s.held_mb);
   s.phases.push_back(phases);
   return ms;
 }
 
 // What the attention modules add to a training step: their forward over the current frames and
-// the B x K future frames of L_att (through the targets unless they are detached) and the
-// backward of that, timed alone on the step's inputs.
+// the B x K' future frames of L_att (through the targets unless they are detached; once more
+// without their graph where they are recomputed) and the backward of that, timed alone on the
+// step's inputs.
 double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
   const ModelConfig& c = s.model->config();
   s.model->train();
@@ -163,10 +168,11 @@ double TimeAttention(Subject& s, Stopwatch& watch, Precision precision) {
     sum = sum + s.model->ExtractPoints(a, s.train_input.images[camera]).sum();
     const torch::Tensor& future = s.train_targets.future_frames[a];
     const torch::Tensor flat = AttentionTargetSteps(c, future).flatten(0, 1);
-    if (c.detach_attention_targets) {
+    if (c.detach_attention_targets || c.recompute_attention_targets) {
       torch::NoGradGuard no_grad;
       s.model->ExtractPoints(a, flat);
-    } else {
+    }
+    if (!c.detach_attention_targets) {
       sum = sum + s.model->ExtractPoints(a, flat).sum();
     }
   }
@@ -398,10 +404,21 @@ void PrintTargets(const std::vector<Subject>& subjects, std::ostream& out) {
     if (s.step_peak_mb <= kMaxStepMemoryMb) {
       out << " met\n";
     } else if (s.attention_peak_mb > 0) {
-      out << " short: the attention modules' pass alone allocates " << s.attention_peak_mb
-          << " MiB (their activations over the future frames, kept for the backward)";
-      if (subjects.front().step_peak_mb > 0 && &s != &subjects.front()) {
-        out << ", beside ACT's step's " << subjects.front().step_peak_mb << " MiB";
+      const ModelConfig& c = s.model->config();
+      if (c.recompute_attention_targets && !c.detach_attention_targets) {
+        // The rest of the step is out of the way: what remains is the pass itself.
+        out << " short: the attention modules' recomputed pass over the future frames allocates "
+            << s.attention_peak_mb << " MiB beside the " << s.held_mb << " MiB held between steps";
+      } else {
+        out << " short: the attention modules' pass alone allocates " << s.attention_peak_mb
+            << " MiB (their activations over the future frames, kept for the backward)";
+        if (subjects.front().step_peak_mb > 0 && &s != &subjects.front()) {
+          out << ", beside ACT's step's " << subjects.front().step_peak_mb << " MiB";
+        }
+        if (!c.detach_attention_targets) {
+          out << "; \"recompute_attention_targets\": true in --model-config keeps them out of "
+                 "ACT's peak";
+        }
       }
       out << "\n";
     } else {
@@ -429,6 +446,8 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       << "allocator: " << (allocator == "none" ? "glibc malloc" : allocator) << "\n"
       << "device " << options.device << ", threads " << torch::get_num_threads() << ", precision "
       << ToString(options.precision) << "\n";
+  const std::string slow = PrecisionSlowdownWarning(options.precision, device);
+  if (!slow.empty()) out << "warning: " << slow << "\n";
   if (options.tracking) return RunTracking(options, out);
 
   out << "cameras " << options.num_cameras << " at " << options.image_height_px << "x"
@@ -437,9 +456,12 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
       << options.train_batch_size << "\n";
   TensorMemoryMeter::Install();
   std::vector<Subject> subjects;
-  subjects.push_back(MakeSubject(Variant::kAct, options, device));
-  if (options.variant != Variant::kAct) {
-    subjects.push_back(MakeSubject(options.variant, options, device));
+  std::vector<Variant> variants{Variant::kAct};
+  if (options.variant != Variant::kAct) variants.push_back(options.variant);
+  for (Variant variant : variants) {
+    const double before_mb = TensorMemoryMeter::CurrentMb();
+    subjects.push_back(MakeSubject(variant, options, device));
+    subjects.back().held_mb = TensorMemoryMeter::CurrentMb() - before_mb;
   }
   Stopwatch watch(device);
   const Precision precision = options.precision;
@@ -451,7 +473,11 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
   }
   std::vector<double> batch_ms;
   if (options.train_iterations > 0) {
-    for (Subject& s : subjects) TimeTrainStep(s, watch, precision);  // warm-up
+    for (Subject& s : subjects) {  // warm-up, which allocates the gradients and optimizer state
+      const double before_mb = TensorMemoryMeter::CurrentMb();
+      TimeTrainStep(s, watch, precision);
+      s.held_mb += TensorMemoryMeter::CurrentMb() - before_mb;
+    }
     for (Subject& s : subjects) s.phases.clear();
     for (int i = 0; i < options.train_iterations; ++i) {
       for (Subject& s : subjects) {
@@ -530,9 +556,10 @@ int RunBench(const BenchOptions& options, std::ostream& out) {
         }
       }
       if (s.step_peak_mb > 0) {
-        out << "\n       step: CPU tensor memory peak " << s.step_peak_mb << " MiB, of which "
-            << s.step_peak_mb - s.tensors_before_step_mb
-            << " MiB allocated by the step (activations, gradients, temporaries)";
+        out << "\n       step: CPU tensor memory peak " << s.step_peak_mb << " MiB: " << s.held_mb
+            << " MiB held between steps (model, batch, gradients, optimizer state), "
+            << s.step_peak_mb - s.held_mb
+            << " MiB allocated by the step (activations, temporaries)";
       }
     }
     out << "\n";

@@ -123,6 +123,7 @@ std::string ToJson(const ModelConfig& c) {
   j["attention_loss_weight"] = c.attention_loss_weight;
   j["detach_attention_targets"] = c.detach_attention_targets;
   j["attention_target_stride"] = c.attention_target_stride;
+  j["recompute_attention_targets"] = c.recompute_attention_targets;
   return j.dump(2);
 }
 
@@ -158,6 +159,7 @@ ModelConfig ModelConfigFromJson(const std::string& json_text) {
     ReadIfPresent(j, "attention_loss_weight", &c.attention_loss_weight);
     ReadIfPresent(j, "detach_attention_targets", &c.detach_attention_targets);
     ReadIfPresent(j, "attention_target_stride", &c.attention_target_stride);
+    ReadIfPresent(j, "recompute_attention_targets", &c.recompute_attention_targets);
   } catch (const json::exception& e) {
     throw PolicyConfigError(std::string("malformed model config JSON: ") + e.what());
   }

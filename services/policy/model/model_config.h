@@ -88,8 +88,16 @@ struct ModelConfig {
   /// (0, s, 2s, ... < K), s = attention_target_stride. 1 (default) is the paper's L_att over all
   /// K steps. s > 1 is a cheaper approximation: the attention modules see K / s future frames
   /// per sample (`msact-policy bench` measures the step, `bench --tracking` the points; its
-  /// effect on task success is unmeasured).
+  /// effect on task success: config/experiments/sim_cpu_target_stride.toml).
   int attention_target_stride = 1;
+  /// Whether a training step holds the attention modules' activations over the B x K' future
+  /// frames of L_att from the forward to the backward (false, default), or extracts the targets
+  /// first without them and recomputes them in the backward, after the backbone's and the
+  /// transformer's activations are freed (MsactModelImpl::Backward). Exact: the same loss,
+  /// gradients and running statistics. Costs one more forward of the attention modules over the
+  /// future frames; saves their activations at the step's memory peak. Where the targets carry
+  /// no gradient (detach_attention_targets) there is nothing to recompute and it has no effect.
+  bool recompute_attention_targets = false;
 
   int num_attention_cameras() const {
     return variant == Variant::kAct ? 0 : static_cast<int>(attention_camera_names.size());

@@ -145,13 +145,22 @@ ModelOutput MsactModelImpl::Forward(const ModelInput& input, const TrainingTarge
   const torch::Tensor z = (targets != nullptr && is_training())
                               ? EncodeLatent(qpos, *targets, &out.mu, &out.logvar)
                               : torch::zeros({b, c.latent_dim}, qpos.options());
-
   std::vector<torch::Tensor> tokens{torch::stack({latent_out_proj_(z), state_proj_(qpos)}, 0)};
   std::vector<torch::Tensor> positions{additional_pos_embed_.unsqueeze(1)};
   for (int a = 0; a < c.num_attention_cameras(); ++a) {
     const torch::Tensor points = ExtractPoints(a, input.images[attention_camera_index_[a]]);
     out.current_points.push_back(points);
     tokens.push_back(point_projs_[a]->as<torch::nn::LinearImpl>()->forward(points).transpose(0, 1));
+  }
+  if (targets != nullptr && is_training() && torch::GradMode::is_enabled() &&
+      c.recompute_attention_targets && !c.detach_attention_targets && HasAttentionLoss()) {
+    // Before the backbone and transformer, so that this extraction's transient buffers are
+    // freed before their activations are allocated; after the current frames' points, so that
+    // the batch norms' running statistics see the two batches in ComputeLoss's order.
+    torch::NoGradGuard no_graph;
+    for (int a = 0; a < c.num_attention_cameras(); ++a) {
+      out.attention_targets.push_back(AttentionTargets(a, *targets).requires_grad_(true));
+    }
   }
   if (c.num_attention_cameras() > 0) {
     positions.push_back(SinusoidTable(int64_t{c.num_attention_cameras()} * c.num_points, d)
@@ -246,10 +255,26 @@ torch::Tensor AttentionTargetSteps(const ModelConfig& config, const torch::Tenso
   return per_step.slice(1, 0, c10::nullopt, config.attention_target_stride);
 }
 
+bool MsactModelImpl::HasAttentionLoss() const {
+  return config_.num_attention_cameras() > 0 && config_.attention_loss_weight > 0;
+}
+
+torch::Tensor MsactModelImpl::AttentionTargets(int a, const TrainingTargets& targets) {
+  const ModelConfig& c = config_;
+  Check(static_cast<int>(targets.future_frames.size()) == c.num_attention_cameras(),
+        "expected future frames for " + std::to_string(c.num_attention_cameras()) +
+            " attention cameras");
+  const torch::Tensor& frames = targets.future_frames[a];
+  const int64_t b = targets.is_pad.size(0), k = targets.is_pad.size(1);
+  Check(frames.dim() == 5 && frames.size(0) == b && frames.size(1) == k && frames.size(2) == 3,
+        "future frames must be (B, K, 3, h, w), got " + ShapeOf(frames));
+  const torch::Tensor steps = AttentionTargetSteps(c, frames);
+  return ExtractPoints(a, steps.flatten(0, 1)).view({b, steps.size(1), c.num_points, 2});
+}
+
 LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingTargets& targets) {
   const ModelConfig& c = config_;
   const torch::Tensor valid = (~targets.is_pad).to(torch::kFloat32);  // (B, K)
-  const int64_t b = valid.size(0), k = valid.size(1);
   LossTerms loss;
   loss.reconstruction = MaskedL1(output.actions, targets.actions, valid.unsqueeze(-1));
   loss.kl =
@@ -259,34 +284,49 @@ LossTerms MsactModelImpl::ComputeLoss(const ModelOutput& output, const TrainingT
   loss.attention = torch::zeros({}, valid.options());
   // Without L_att (weight 0) the points of the K future frames are not extracted at all: they
   // are most of a step's cost and would only be multiplied by 0.
-  if (c.num_attention_cameras() > 0 && c.attention_loss_weight > 0) {
-    Check(static_cast<int>(targets.future_frames.size()) == c.num_attention_cameras(),
-          "expected future frames for " + std::to_string(c.num_attention_cameras()) +
-              " attention cameras");
-    std::vector<torch::Tensor> per_camera;
+  if (HasAttentionLoss()) {
     const torch::Tensor valid_steps = AttentionTargetSteps(c, valid);  // (B, K')
-    const int64_t steps = valid_steps.size(1);
+    const std::vector<int64_t> mask_shape{valid_steps.size(0), valid_steps.size(1), 1, 1};
+    std::vector<torch::Tensor> per_camera;
     for (int a = 0; a < c.num_attention_cameras(); ++a) {
-      const torch::Tensor& frames = targets.future_frames[a];
-      Check(frames.dim() == 5 && frames.size(0) == b && frames.size(1) == k && frames.size(2) == 3,
-            "future frames must be (B, K, 3, h, w), got " + ShapeOf(frames));
-      const auto flat = AttentionTargetSteps(c, frames).flatten(0, 1);
       torch::Tensor target;
-      if (c.detach_attention_targets) {
+      if (!output.attention_targets.empty()) {
+        target = output.attention_targets[a];
+      } else if (c.detach_attention_targets) {
         torch::NoGradGuard no_grad;
-        target = ExtractPoints(a, flat);
+        target = AttentionTargets(a, targets);
       } else {
-        target = ExtractPoints(a, flat);
+        target = AttentionTargets(a, targets);
       }
-      target = target.view({b, steps, c.num_points, 2});
       per_camera.push_back(MaskedL1(AttentionTargetSteps(c, output.future_points[a]), target,
-                                    valid_steps.view({b, steps, 1, 1})));
+                                    valid_steps.view(mask_shape)));
     }
     loss.attention = torch::stack(per_camera).mean();
   }
   loss.total =
       loss.reconstruction + c.kl_weight * loss.kl + c.attention_loss_weight * loss.attention;
   return loss;
+}
+
+void MsactModelImpl::Backward(const LossTerms& loss, const ModelOutput& output,
+                              const TrainingTargets& targets) {
+  loss.total.backward();
+  for (size_t a = 0; a < output.attention_targets.size(); ++a) {
+    const torch::Tensor gradient = output.attention_targets[a].grad();
+    if (!gradient.defined()) continue;
+    // Forward's extraction has updated the batch norms' running statistics for this batch
+    // already.
+    std::vector<torch::Tensor> statistics = attention_[a]->buffers();
+    std::vector<torch::Tensor> kept;
+    {
+      torch::NoGradGuard no_grad;
+      for (const torch::Tensor& buffer : statistics) kept.push_back(buffer.clone());
+    }
+    AttentionTargets(static_cast<int>(a), targets).backward(gradient);
+    // After the backward: the batch norms' backward reads the statistics' versions it saw.
+    torch::NoGradGuard no_grad;
+    for (size_t i = 0; i < statistics.size(); ++i) statistics[i].copy_(kept[i]);
+  }
 }
 
 }  // namespace msact::policy

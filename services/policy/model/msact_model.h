@@ -43,6 +43,10 @@ struct ModelOutput {
   torch::Tensor mu, logvar;
   torch::Tensor modality_intensity;
   std::vector<int64_t> modality_token_counts;  ///< |T_m| of each, with modality_intensity
+  /// With recompute_attention_targets, in training only: per attention camera the L_att targets
+  /// (B, K', N, 2), extracted before everything else and without their graph, as leaves that
+  /// collect L_att's gradient for Backward to carry into the attention modules.
+  std::vector<torch::Tensor> attention_targets;
 };
 
 /// The encoder's token groups, in token order: "latent", "joints", "points" (variants with
@@ -87,6 +91,13 @@ class MsactModelImpl : public torch::nn::Module {
   /// this model's attention modules extract from targets.future_frames.
   LossTerms ComputeLoss(const ModelOutput& output, const TrainingTargets& targets);
 
+  /// Backpropagates `loss` (of ComputeLoss(output, targets)) into every parameter's gradient.
+  /// With output.attention_targets (recompute_attention_targets) in two passes: the whole graph
+  /// but the targets', then the targets extracted again with their graph, carrying the gradient
+  /// the first pass left on them; the second extraction leaves the running statistics as
+  /// Forward's left them.
+  void Backward(const LossTerms& loss, const ModelOutput& output, const TrainingTargets& targets);
+
   /// Points of attention camera `attention_index` for frames (M, 3, H, W) uint8/float [0, 1] at
   /// any resolution (resized for attention here): (M, N, 2).
   torch::Tensor ExtractPoints(int attention_index, const torch::Tensor& frames);
@@ -96,6 +107,11 @@ class MsactModelImpl : public torch::nn::Module {
 
  private:
   torch::Tensor Normalise(const torch::Tensor& images) const;
+  // Whether the loss has an L_att term, i.e. ComputeLoss reads targets.future_frames.
+  bool HasAttentionLoss() const;
+  // The L_att targets of attention camera a: the points of the future frames at the steps of
+  // AttentionTargetSteps, (B, K', N, 2). @throws std::invalid_argument on mis-shaped frames.
+  torch::Tensor AttentionTargets(int a, const TrainingTargets& targets);
   torch::Tensor EncodeLatent(const torch::Tensor& qpos, const TrainingTargets& targets,
                              torch::Tensor* mu, torch::Tensor* logvar);
 

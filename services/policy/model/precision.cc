@@ -66,6 +66,17 @@ Precision ParsePrecision(const std::string& name) {
   throw PolicyConfigError("unknown precision '" + name + "' (fp32 | bf16 | fp16)");
 }
 
+std::string PrecisionSlowdownWarning(Precision precision, const torch::Device& device) {
+  if (precision != Precision::kBfloat16 || !device.is_cpu()) return "";
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (!__builtin_cpu_supports("avx512bf16")) {
+    return "precision bf16 on a CPU without AVX-512 BF16 (no avx512_bf16 in lscpu's flags): "
+           "bfloat16 runs emulated, many times slower than fp32; use --precision fp32 here";
+  }
+#endif
+  return "";
+}
+
 AutocastScope::AutocastScope(Precision precision, const torch::Device& device)
     : cuda_(device.is_cuda()) {
   if (precision == Precision::kFloat32) return;

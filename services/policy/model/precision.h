@@ -22,6 +22,12 @@ std::string ToString(Precision precision);
 /// Inverse of ToString. @throws PolicyConfigError for any other name.
 Precision ParsePrecision(const std::string& name);
 
+/// Why `precision` runs far slower than fp32 on `device`, or "" where nothing says so: bf16 on
+/// an x86-64 CPU without AVX-512 BF16, where LibTorch converts every bfloat16 operand in
+/// software (the experiment protocol's MSACT training step took about 25 s there against about
+/// 0.6 s on a CPU with it). For a warning at start-up: the run still does what it was asked.
+std::string PrecisionSlowdownWarning(Precision precision, const torch::Device& device);
+
 /// Turns autocast on for `device`'s type at `precision` for the scope's lifetime and restores
 /// the previous state after (so scopes nest). kFloat32 does nothing. Autocast state is per thread:
 /// create the scope on the thread that runs the model.

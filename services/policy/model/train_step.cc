@@ -53,7 +53,7 @@ LossValues TrainStep(MsactModel& model, torch::optim::Optimizer& optimizer, cons
   const ModelOutput output = model->Forward(input, &targets);
   const LossTerms loss = model->ComputeLoss(output, targets);
   if (timings) timings->forward_ms = lap_ms();
-  loss.total.backward();
+  model->Backward(loss, output, targets);
   if (timings) timings->backward_ms = lap_ms();
   optimizer.step();
   if (timings) timings->optimizer_ms = zero_ms + lap_ms();

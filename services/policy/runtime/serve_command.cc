@@ -20,6 +20,7 @@
 #include "services/common/shutdown.h"
 #include "services/policy/model/benchmark.h"
 #include "services/policy/model/checkpoint.h"
+#include "services/policy/model/precision.h"
 #include "services/policy/runtime/attention_viz.h"
 #include "services/policy/runtime/policy_engine.h"
 #include "services/policy/runtime/policy_service.h"
@@ -49,6 +50,9 @@ int RunServeCommand(const ServeFlags& flags) {
   SetupLogging("msact-policy", flags.common.log_level);
   InstallShutdownHandlers();
   PolicyEngine engine({flags.checkpoint, flags.device, flags.threads, flags.precision});
+  const std::string slow =
+      PrecisionSlowdownWarning(ParsePrecision(flags.precision), torch::Device(flags.device));
+  if (!slow.empty()) spdlog::warn("{}", slow);
   LcmNode node(ResolveLcmUrl(flags.common.lcm_url), "msact-policy");
   PolicyServiceConfig config;
   config.answer = ParseAnswerMode(flags.answer);

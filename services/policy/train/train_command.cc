@@ -47,6 +47,9 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   cmd->add_option("--attention-target-stride", flags->attention_target_stride,
                   "L_att at every s-th future step (default 1: all K, the paper's; over "
                   "--model-config)");
+  cmd->add_flag("--recompute-attention-targets", flags->recompute_attention_targets,
+                "recompute the attention modules' activations over the L_att targets in the "
+                "backward: less memory, one more forward of them (exact; over --model-config)");
   cmd->add_option("--steps", c.steps, "total optimisation steps");
   cmd->add_option("--batch", c.batch_size, "batch size");
   cmd->add_option("--lr", c.lr, "AdamW learning rate");
@@ -89,6 +92,7 @@ TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
   if (flags.kl_weight) m.kl_weight = *flags.kl_weight;
   if (flags.attention_loss_weight) m.attention_loss_weight = *flags.attention_loss_weight;
   if (flags.attention_target_stride) m.attention_target_stride = *flags.attention_target_stride;
+  if (flags.recompute_attention_targets) m.recompute_attention_targets = true;
   m.variant = ParseVariant(flags.variant);
   config.precision = ParsePrecision(flags.precision);
   m.camera_names = SplitList(flags.cameras);

@@ -23,6 +23,7 @@ struct TrainFlags {
   std::optional<double> kl_weight;
   std::optional<double> attention_loss_weight;
   std::optional<int> attention_target_stride;
+  bool recompute_attention_targets = false;  ///< turns it on over the file's setting
   std::string precision = "fp32";
   std::string log_level = "info";
 };

@@ -147,6 +147,8 @@ TrainSummary Train(const TrainConfig& config) {
   if (device.is_cuda() && !torch::cuda::is_available()) {
     throw PolicyConfigError("train: --device " + config.device + " but CUDA is not available");
   }
+  const std::string slow = PrecisionSlowdownWarning(config.precision, device);
+  if (!slow.empty()) spdlog::warn("{}", slow);
   const fs::path out_dir(config.output_dir);
   fs::create_directories(out_dir / "checkpoints");
 

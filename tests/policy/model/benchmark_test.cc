@@ -86,6 +86,21 @@ TEST(PolicyBenchTest, ReportsTheAttentionModulesByOpAndJudgesTheTargets) {
   const size_t memory = report.find("  msact step tensor memory <= 4096 MiB: ");
   ASSERT_NE(memory, std::string::npos) << report;
   EXPECT_NE(report.find(" met\n", memory), std::string::npos) << report;
+
+  // A step's memory is the subject's own: ACT's is the same with MSACT's model, gradients and
+  // optimizer state alive beside it as without.
+  constexpr const char* kStepMemory = "step: CPU tensor memory peak ";
+  const auto act_step_mb = [&](const std::string& text) {
+    const size_t at = text.find(kStepMemory);
+    EXPECT_NE(at, std::string::npos) << text;
+    return at == std::string::npos ? 0.0 : std::stod(text.substr(at + std::strlen(kStepMemory)));
+  };
+  options.variant = Variant::kAct;
+  std::ostringstream alone;
+  ASSERT_EQ(RunBench(options, alone), 0);
+  const double alone_mb = act_step_mb(alone.str());
+  EXPECT_GT(alone_mb, 0) << alone.str();
+  EXPECT_NEAR(act_step_mb(report), alone_mb, 0.02 * alone_mb) << report << alone.str();
 }
 
 }  // namespace

@@ -16,12 +16,14 @@ TEST(ModelConfigTest, JsonRoundTripKeepsEveryField) {
   dut.attention_stage_channels = {4, 8, 12};
   dut.detach_attention_targets = false;
   dut.attention_target_stride = 3;
+  dut.recompute_attention_targets = true;
   const ModelConfig back = ModelConfigFromJson(ToJson(dut));
   EXPECT_EQ(ToJson(back), ToJson(dut));
   EXPECT_EQ(back.variant, Variant::kSa);
   EXPECT_EQ(back.query_resize, QueryResize::kNearest);
   EXPECT_FALSE(back.detach_attention_targets);
   EXPECT_EQ(back.attention_target_stride, 3);
+  EXPECT_TRUE(back.recompute_attention_targets);
 }
 
 TEST(ModelConfigTest, RejectsInconsistentSettings) {

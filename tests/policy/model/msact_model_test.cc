@@ -1,7 +1,11 @@
 #include "services/policy/model/msact_model.h"
 
+#include <functional>
+
 #include <gtest/gtest.h>
 
+#include "services/policy/model/host_memory.h"
+#include "services/policy/model/train_step.h"
 #include "tests/policy/model/tiny_model.h"
 
 namespace msact::policy {
@@ -272,6 +276,95 @@ TEST_F(MsactModelTest, AttentionTargetStrideComparesEverySthFutureStep) {
   EXPECT_GT(std::abs(all_steps->ComputeLoss(out, targets).attention.item<double>() -
                      loss.attention.item<double>()),
             1e-4);
+}
+
+// One training step's forward, loss and backward; the CVAE's z drawn from `seed`.
+LossValues StepGradients(MsactModel& model, const ModelInput& input, const TrainingTargets& targets,
+                         uint64_t seed) {
+  model->train();
+  model->zero_grad();
+  torch::manual_seed(seed);
+  const ModelOutput out = model->Forward(input, &targets);
+  EXPECT_EQ(out.attention_targets.empty(), !model->config().recompute_attention_targets);
+  const LossTerms loss = model->ComputeLoss(out, targets);
+  model->Backward(loss, out, targets);
+  return ToValues(loss);
+}
+
+// Recomputing the L_att targets in the backward is exact: the same losses, the same gradient
+// of every parameter and the same batch-norm statistics as holding their graph.
+TEST_F(MsactModelTest, RecomputedAttentionTargetsGiveTheSameLossGradientsAndStatistics) {
+  for (Variant variant : {Variant::kMsact, Variant::kSa}) {
+    ModelConfig c = TinyConfig(variant, 1);
+    MsactModel held(c);
+    c.recompute_attention_targets = true;
+    MsactModel recomputed(c);
+    {
+      torch::NoGradGuard no_grad;
+      for (auto& p : recomputed->named_parameters())
+        p.value().copy_(held->named_parameters()[p.key()]);
+    }
+    const ModelInput input = RandomInput(c);
+    const TrainingTargets targets = RandomTargets(c, 1);
+    const LossValues held_loss = StepGradients(held, input, targets, 7);
+    const LossValues recomputed_loss = StepGradients(recomputed, input, targets, 7);
+    EXPECT_NEAR(recomputed_loss.total, held_loss.total, 1e-6) << ToString(variant);
+    EXPECT_GT(recomputed_loss.attention, 0) << ToString(variant);
+
+    const auto held_parameters = held->named_parameters();
+    for (const auto& p : recomputed->named_parameters()) {
+      if (!p.value().requires_grad()) continue;  // the backbone's frozen stem
+      const torch::Tensor& expected = held_parameters[p.key()].grad();
+      ASSERT_TRUE(p.value().grad().defined()) << p.key();
+      EXPECT_TRUE(torch::allclose(p.value().grad(), expected, 1e-4, 1e-7))
+          << ToString(variant) << " " << p.key() << ": max difference "
+          << (p.value().grad() - expected).abs().max().item<double>();
+    }
+    const auto held_buffers = held->named_buffers();
+    for (const auto& buffer : recomputed->named_buffers()) {
+      EXPECT_TRUE(torch::allclose(buffer.value(), held_buffers[buffer.key()]))
+          << ToString(variant) << " " << buffer.key();
+    }
+  }
+}
+
+// What recomputing is for: the targets' activations are no longer held while the backbone's
+// and the transformer's are. Held, the step peaks at the forward's end with them; recomputed,
+// at the larger of the rest's own peak (here inside the backbone's backward) and the
+// recomputation's, so it drops by part of what their forward keeps (here 0.25 of 0.95 MiB).
+TEST_F(MsactModelTest, RecomputedAttentionTargetsLowerTheStepsPeakTensorMemory) {
+  TensorMemoryMeter::Install();
+  ModelConfig c = TinyConfig(Variant::kMsact, 1);
+  c.image_height_px = 128;  // the backbone's activations the larger part
+  c.image_width_px = 192;
+  const ModelInput input = RandomInput(c);
+  const TrainingTargets targets = RandomTargets(c, 0);
+  // [MiB] the most tensor memory `work` has alive at once, beyond what was alive before.
+  const auto peak_mb = [](const std::function<void()>& work) {
+    TensorMemoryMeter::ResetPeak();
+    const double before_mb = TensorMemoryMeter::CurrentMb();
+    work();
+    return TensorMemoryMeter::PeakMb() - before_mb;
+  };
+  const auto step_peak_mb = [&](bool recompute) {
+    c.recompute_attention_targets = recompute;
+    MsactModel model(c);
+    StepGradients(model, input, targets, 7);  // allocates every gradient once
+    return peak_mb([&] { StepGradients(model, input, targets, 7); });
+  };
+  const double held_mb = step_peak_mb(false);
+  const double recomputed_mb = step_peak_mb(true);
+
+  // What the targets' forward keeps for their backward: held at the step's peak unless
+  // recomputed.
+  MsactModel model(c);
+  model->train();
+  const double before_mb = TensorMemoryMeter::CurrentMb();
+  const torch::Tensor points = model->ExtractPoints(0, targets.future_frames[0].flatten(0, 1));
+  const double kept_mb = TensorMemoryMeter::CurrentMb() - before_mb;
+  EXPECT_GT(held_mb - recomputed_mb, 0.2 * kept_mb)
+      << "step peak " << held_mb << " MiB held, " << recomputed_mb << " MiB recomputed; the "
+      << "targets' forward keeps " << kept_mb << " MiB";
 }
 
 TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {

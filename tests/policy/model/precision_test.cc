@@ -1,5 +1,9 @@
 #include "services/policy/model/precision.h"
 
+#include <fstream>
+#include <iterator>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "services/policy/model/model_config.h"
@@ -14,6 +18,28 @@ TEST(PrecisionTest, NamesRoundTripAndUnknownOnesAreRejected) {
     EXPECT_EQ(ParsePrecision(ToString(p)), p);
   }
   EXPECT_THROW(ParsePrecision("int8"), PolicyConfigError);
+}
+
+// Whether this CPU computes in bfloat16 natively, as the kernel reports it (not as the code
+// under test asks the compiler's runtime).
+bool CpuInfoListsAvx512Bf16() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  const std::string text{std::istreambuf_iterator<char>(cpuinfo), {}};
+  return text.find(" avx512_bf16") != std::string::npos;
+}
+
+TEST(PrecisionTest, WarnsOfBfloat16OnlyWhereTheCpuEmulatesIt) {
+  EXPECT_EQ(PrecisionSlowdownWarning(Precision::kFloat32, torch::kCPU), "");
+  EXPECT_EQ(PrecisionSlowdownWarning(Precision::kBfloat16, torch::Device("cuda")), "");
+  const std::string warning = PrecisionSlowdownWarning(Precision::kBfloat16, torch::kCPU);
+#if defined(__x86_64__)
+  EXPECT_EQ(warning.empty(), CpuInfoListsAvx512Bf16()) << warning;
+  if (!warning.empty()) {
+    EXPECT_NE(warning.find("fp32"), std::string::npos) << warning;
+  }
+#else
+  EXPECT_EQ(warning, "");
+#endif
 }
 
 TEST(PrecisionTest, ScopeTurnsCpuAutocastOnAndRestoresIt) {

@@ -35,13 +35,15 @@ TEST(TrainCommandTest, ModelSettingsGivenAsFlagsWinOverTheModelConfigFile) {
   EXPECT_EQ(from_file.model.hidden_dim, 64);
   EXPECT_EQ(from_file.model.attention_target_stride, 5);
 
-  const TrainConfig flags_win =
-      Resolve({"--model-config", file, "--attention-loss-weight", "0", "--kl-weight", "10",
-               "--chunk-size", "20", "--attention-target-stride", "2"});
+  const TrainConfig flags_win = Resolve(
+      {"--model-config", file, "--attention-loss-weight", "0", "--kl-weight", "10", "--chunk-size",
+       "20", "--attention-target-stride", "2", "--recompute-attention-targets"});
   EXPECT_EQ(flags_win.model.attention_loss_weight, 0.0);
   EXPECT_EQ(flags_win.model.kl_weight, 10.0);
   EXPECT_EQ(flags_win.model.chunk_size, 20);
   EXPECT_EQ(flags_win.model.attention_target_stride, 2);
+  EXPECT_TRUE(flags_win.model.recompute_attention_targets);
+  EXPECT_FALSE(from_file.model.recompute_attention_targets);
   EXPECT_EQ(flags_win.model.hidden_dim, 64) << "what no flag names stays the file's";
 
   const TrainConfig defaults = Resolve({"--attention-loss-weight", "0"});
