@@ -15,15 +15,27 @@ namespace F = torch::nn::functional;
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
+// The key's input channels the kernel handles (RGB: 3).
+constexpr int64_t kMaxKeyInputs = 4;
+
 void CheckFactors(const AttentionMapFactors& f) {
   TORCH_CHECK(!f.queries.empty() && f.queries.size() <= 3, "1 to 3 queries, got ",
               f.queries.size());
-  TORCH_CHECK(f.key.defined() || f.queries.size() == 1, "without a key, one query");
-  const torch::Tensor& full = f.key.defined() ? f.key : f.queries[0];
+  TORCH_CHECK(f.has_key() || f.queries.size() == 1, "without a key, one query");
+  const torch::Tensor& full = f.has_key() ? f.key_input : f.queries[0];
   TORCH_CHECK(full.dim() == 4 && full.size(2) >= 2 && full.size(3) >= 2,
               "attention map factors must be (N, C, H, W) with H, W >= 2, got ", full.sizes());
+  const int64_t channels = f.queries[0].size(1);
+  if (f.has_key()) {
+    TORCH_CHECK(f.key_weight.defined() && f.key_bias.defined() &&
+                    f.key_weight.sizes() == torch::IntArrayRef({channels, full.size(1), 1, 1}) &&
+                    f.key_bias.sizes() == torch::IntArrayRef({channels}),
+                "the key's 1x1 convolution must be (", channels, ", ", full.size(1), ", 1, 1) + (",
+                channels, ")");
+    TORCH_CHECK(full.size(1) <= kMaxKeyInputs, "at most ", kMaxKeyInputs, " key input channels");
+  }
   for (const auto& q : f.queries) {
-    TORCH_CHECK(q.dim() == 4 && q.size(0) == full.size(0) && q.size(1) == full.size(1) &&
+    TORCH_CHECK(q.dim() == 4 && q.size(0) == full.size(0) && q.size(1) == channels &&
                     q.size(2) <= full.size(2) && q.size(3) <= full.size(3),
                 "query ", q.sizes(), " does not fit the map ", full.sizes());
   }
@@ -55,17 +67,33 @@ AxisTaps Taps(int64_t in, int64_t out, QueryResize resize) {
 }
 
 // Per-item (frame, channel) access to the factors, and the resampling both ways. Holds raw
-// pointers into contiguous float32 tensors that outlive it.
+// pointers into float32 tensors that outlive it: contiguous queries, and a key input whose
+// pixels are evenly strided (channels-first or channels-last).
 class MapGeometry {
  public:
-  MapGeometry(const torch::Tensor& key, const std::vector<torch::Tensor>& queries,
+  MapGeometry(const torch::Tensor& key_input, const torch::Tensor& key_weight,
+              const torch::Tensor& key_bias, const std::vector<torch::Tensor>& queries,
               QueryResize resize, double scale)
-      : key_(key.defined() ? key.data_ptr<float>() : nullptr), scale_(static_cast<float>(scale)) {
-    const torch::Tensor& full = key.defined() ? key : queries[0];
+      : scale_(static_cast<float>(scale)) {
+    const torch::Tensor& full = key_input.defined() ? key_input : queries[0];
     frames_ = full.size(0);
-    channels_ = full.size(1);
+    channels_ = queries[0].size(1);
     height_ = full.size(2);
     width_ = full.size(3);
+    if (key_input.defined()) {
+      input_ = key_input.data_ptr<float>();
+      inputs_ = key_input.size(1);
+      frame_stride_ = key_input.stride(0);
+      input_stride_ = key_input.stride(1);
+      pixel_stride_ = key_input.stride(3);
+      TORCH_CHECK(key_input.stride(2) == width_ * pixel_stride_,
+                  "key input pixels not evenly "
+                  "strided");
+      const torch::Tensor w = key_weight.to(torch::kFloat32).contiguous();
+      const torch::Tensor b = key_bias.to(torch::kFloat32).contiguous();
+      key_weight_.assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
+      key_bias_.assign(b.data_ptr<float>(), b.data_ptr<float>() + b.numel());
+    }
     for (const auto& q : queries) {
       AxisTaps cols = Taps(q.size(3), width_, resize);
       Readers readers = ReadersOf(cols, q.size(3));
@@ -74,6 +102,8 @@ class MapGeometry {
     }
   }
 
+  bool has_key() const { return input_ != nullptr; }
+  int64_t inputs() const { return inputs_; }
   int64_t items() const { return frames_ * channels_; }
   int64_t channels() const { return channels_; }
   int64_t height() const { return height_; }
@@ -86,11 +116,11 @@ class MapGeometry {
     return n;
   }
 
-  // qsum = sum_s Resize(query_s) and map = scale * key * qsum of one item, each pixels() long.
-  // Each query's rows are resampled to full width first (h_s * W gathers), then every output
-  // row is a blend of two of them (contiguous, vectorised): 7/8 of a gather a pixel for the
-  // three stages, not three.
-  void Map(int64_t item, float* __restrict qsum, float* __restrict map,
+  // qsum = sum_s Resize(query_s), key (with one) and map = scale * key * qsum of one item, each
+  // pixels() long. Each query's rows are resampled to full width first (h_s * W gathers), then
+  // every output row is a blend of two of them (contiguous, vectorised): 7/8 of a gather a
+  // pixel for the three stages, not three.
+  void Map(int64_t item, float* __restrict qsum, float* __restrict key, float* __restrict map,
            float* __restrict rows) const {
     for (size_t si = 0; si < stages_.size(); ++si) {
       const Stage& s = stages_[si];
@@ -116,27 +146,45 @@ class MapGeometry {
       }
       rows += s.height * width_;
     }
-    const float* k = key_ != nullptr ? key_ + item * pixels() : nullptr;
-    if (k != nullptr) {
-      for (int64_t i = 0; i < pixels(); ++i) map[i] = scale_ * qsum[i] * k[i];
+    if (has_key()) {
+      const int64_t c = item % channels_;
+      std::fill(key, key + pixels(), key_bias_[c]);
+      for (int64_t j = 0; j < inputs_; ++j) {
+        const float* x = input_ + (item / channels_) * frame_stride_ + j * input_stride_;
+        const float w = key_weight_[c * inputs_ + j];
+        for (int64_t i = 0; i < pixels(); ++i) key[i] += w * x[i * pixel_stride_];
+      }
+      for (int64_t i = 0; i < pixels(); ++i) map[i] = scale_ * qsum[i] * key[i];
     } else {
       for (int64_t i = 0; i < pixels(); ++i) map[i] = scale_ * qsum[i];
     }
   }
 
-  // The transpose of Map, given d map of one item (overwritten): writes the item's key
-  // gradient when there is a key and adds to the item's slice of every query gradient
-  // (`dqueries`, zero-initialised like the queries).
-  void Backward(int64_t item, const float* __restrict qsum, float* __restrict dmap,
-                float* __restrict dkey, const std::vector<float*>& dqueries,
-                float* __restrict rows) const {
-    const float* k = key_ != nullptr ? key_ + item * pixels() : nullptr;
-    if (k != nullptr) {
-      float* dk = dkey + item * pixels();
-      for (int64_t i = 0; i < pixels(); ++i) {
-        const float d = scale_ * dmap[i];
-        dk[i] = d * qsum[i];
-        dmap[i] = d * k[i];  // now d qsum
+  // The transpose of Map, given d map of one item (overwritten) and the qsum and key Map made:
+  // with a key, writes the item's key convolution gradients to key_sums (d bias, then d weight
+  // of each input channel) and, with `dkey`, the item's key gradient there; adds to the item's
+  // slice of every query gradient (`dqueries`, zero-initialised like the queries).
+  void Backward(int64_t item, const float* __restrict qsum, const float* __restrict key,
+                float* __restrict dmap, double* __restrict key_sums, float* __restrict dkey,
+                const std::vector<float*>& dqueries, float* __restrict rows) const {
+    if (has_key()) {
+      float* dk = dkey != nullptr ? dkey + item * pixels() : nullptr;
+      const float* x = input_ + (item / channels_) * frame_stride_;
+      std::fill(key_sums, key_sums + 1 + inputs_, 0.0);
+      // In float within a row, in double across rows.
+      for (int64_t r = 0; r < height_; ++r) {
+        float row_sums[1 + kMaxKeyInputs] = {};
+        for (int64_t i = r * width_; i < (r + 1) * width_; ++i) {
+          const float d = scale_ * dmap[i];
+          const float d_key = d * qsum[i];
+          dmap[i] = d * key[i];  // now d qsum
+          if (dk != nullptr) dk[i] = d_key;
+          row_sums[0] += d_key;
+          for (int64_t j = 0; j < inputs_; ++j) {
+            row_sums[1 + j] += d_key * x[j * input_stride_ + i * pixel_stride_];
+          }
+        }
+        for (int64_t j = 0; j <= inputs_; ++j) key_sums[j] += row_sums[j];
       }
     } else {
       for (int64_t i = 0; i < pixels(); ++i) dmap[i] *= scale_;
@@ -199,17 +247,24 @@ class MapGeometry {
     AxisTaps rows, cols;
     Readers readers;
   };
-  const float* key_;
+  const float* input_ = nullptr;
+  int64_t inputs_ = 0, frame_stride_ = 0, input_stride_ = 0, pixel_stride_ = 0;
+  std::vector<float> key_weight_, key_bias_;  // (C, I), (C)
   float scale_;
   int64_t frames_ = 0, channels_ = 0, height_ = 0, width_ = 0;
   std::vector<Stage> stages_;
 };
 
-// One item's buffers: the query sum, the map, the logits (then gradients), the resampling.
+// One item's buffers: the query sum, the key, the map, the logits (then gradients), the
+// resampling.
 struct Scratch {
   explicit Scratch(const MapGeometry& g)
-      : qsum(g.pixels()), map(g.pixels()), logits(g.pixels()), rows(g.resample_floats()) {}
-  std::vector<float> qsum, map, logits, rows;
+      : qsum(g.pixels()),
+        key(g.has_key() ? g.pixels() : 0),
+        map(g.pixels()),
+        logits(g.pixels()),
+        rows(g.resample_floats()) {}
+  std::vector<float> qsum, key, map, logits, rows;
 };
 
 // The settings of one fused pass that are not autograd inputs (norm's weight and bias are).
@@ -235,7 +290,7 @@ ChannelAffine Normalisation(const MapGeometry& g, const AttentionMapNorm& norm,
     at::parallel_for(0, g.items(), 1, [&](int64_t begin, int64_t end) {
       Scratch s(g);
       for (int64_t item = begin; item < end; ++item) {
-        g.Map(item, s.qsum.data(), s.map.data(), s.rows.data());
+        g.Map(item, s.qsum.data(), s.key.data(), s.map.data(), s.rows.data());
         // In float within a row (vectorised), in double across rows and items.
         double sum = 0, sum_sq = 0;
         for (int64_t r = 0; r < g.height(); ++r) {
@@ -346,24 +401,40 @@ ItemPoint SoftArgmax(const MapGeometry& g, const float* logits, const float* map
 
 // One item's map (in s.map) and logits (in s.logits) as the forward pass made them.
 void ItemLogits(const MapGeometry& g, const ChannelAffine& affine, int64_t item, Scratch& s) {
-  g.Map(item, s.qsum.data(), s.map.data(), s.rows.data());
+  g.Map(item, s.qsum.data(), s.key.data(), s.map.data(), s.rows.data());
   const int64_t c = item % g.channels();
   const float a = affine.a.data_ptr<float>()[c], b = affine.b.data_ptr<float>()[c];
   for (int64_t i = 0; i < g.pixels(); ++i) s.logits[i] = a * s.map[i] + b;
 }
 
+// Where the queries start among the saved factors: after the key's input, weight and bias.
+constexpr size_t kFirstQuery = 3;
+
 class FusedAttentionPointsFunction
     : public torch::autograd::Function<FusedAttentionPointsFunction> {
  public:
-  static torch::Tensor forward(AutogradContext* ctx, const c10::optional<torch::Tensor>& key_in,
+  // The key's input, its weight and bias are nullopt for SA.
+  static torch::Tensor forward(AutogradContext* ctx,
+                               const c10::optional<torch::Tensor>& key_input_arg,
+                               const c10::optional<torch::Tensor>& key_weight_arg,
+                               const c10::optional<torch::Tensor>& key_bias_arg,
                                torch::TensorList queries_in, const torch::Tensor& weight,
                                const torch::Tensor& bias, const FusedSettings& settings) {
+    const torch::Tensor key_input_in = key_input_arg.value_or(torch::Tensor());
+    const torch::Tensor key_weight = key_weight_arg.value_or(torch::Tensor());
+    const torch::Tensor key_bias = key_bias_arg.value_or(torch::Tensor());
     // Named in profiles (the backward is named after the class).
     RECORD_FUNCTION("msact::FusedAttentionPoints", std::vector<c10::IValue>());
-    std::vector<torch::Tensor> factors{key_in ? key_in->contiguous() : torch::Tensor()};
+    // Channels-last as it comes (the first stage's convolution keeps that copy anyway).
+    const bool evenly_strided =
+        key_input_in.defined() &&
+        key_input_in.stride(2) == key_input_in.size(3) * key_input_in.stride(3);
+    std::vector<torch::Tensor> factors{
+        evenly_strided || !key_input_in.defined() ? key_input_in : key_input_in.contiguous(),
+        key_weight, key_bias};
     for (const auto& q : queries_in) factors.push_back(q.contiguous());
-    const std::vector<torch::Tensor> queries(factors.begin() + 1, factors.end());
-    const MapGeometry g(factors[0], queries, settings.resize, settings.scale);
+    const std::vector<torch::Tensor> queries(factors.begin() + kFirstQuery, factors.end());
+    const MapGeometry g(factors[0], key_weight, key_bias, queries, settings.resize, settings.scale);
     const ChannelAffine affine = Normalisation(g, settings.norm, weight, bias);
 
     const auto options = queries[0].options();
@@ -404,14 +475,14 @@ class FusedAttentionPointsFunction
   // sum g xhat = invstd sum g m), so one pass over the items does the whole backward.
   static variable_list backward(AutogradContext* ctx, variable_list grad_outputs) {
     const std::vector<torch::Tensor> factors = ctx->get_saved_variables();
-    const torch::Tensor& key = factors[0];
-    const std::vector<torch::Tensor> queries(factors.begin() + 1, factors.end());
+    const torch::Tensor &key_input = factors[0], &key_weight = factors[1];
+    const std::vector<torch::Tensor> queries(factors.begin() + kFirstQuery, factors.end());
     const ChannelAffine affine{ctx->saved_data["mean"].toTensor(),
                                ctx->saved_data["invstd"].toTensor(),
                                ctx->saved_data["a"].toTensor(), ctx->saved_data["b"].toTensor()};
     const bool training = ctx->saved_data["training"].toBool();
     const MapGeometry g(
-        key, queries,
+        key_input, key_weight, factors[2], queries,
         ctx->saved_data["bilinear"].toBool() ? QueryResize::kBilinear : QueryResize::kNearest,
         ctx->saved_data["scale"].toDouble());
     const torch::Tensor points = ctx->saved_data["points"].toTensor();
@@ -441,8 +512,15 @@ class FusedAttentionPointsFunction
     // variance too, of which only the variance's term remains as sum g = 0), then the product
     // and the resampling.
     const double count = static_cast<double>(g.items() / channels * g.pixels());
-    torch::Tensor grad_key = key.defined() ? torch::empty_like(key) : torch::Tensor();
-    float* grad_key_data = key.defined() ? grad_key.data_ptr<float>() : nullptr;
+    // The key itself only where its input needs a gradient (the images the module sees do not).
+    const bool grad_input = g.has_key() && ctx->needs_input_grad(0);
+    const torch::Tensor grad_key =
+        grad_input ? torch::empty({g.items() / channels, channels, g.height(), g.width()},
+                                  queries[0].options())
+                   : torch::Tensor();
+    float* grad_key_data = grad_input ? grad_key.data_ptr<float>() : nullptr;
+    const int64_t key_sums_per_item = 1 + g.inputs();
+    std::vector<double> key_sums(g.has_key() ? g.items() * key_sums_per_item : 0);
     std::vector<torch::Tensor> grad_queries;
     std::vector<float*> grad_query_data;
     for (const auto& q : queries) {
@@ -479,11 +557,33 @@ class FusedAttentionPointsFunction
             p[col] = ac * (grad_logit - (m[col] - mc) * variance_term);
           }
         }
-        g.Backward(item, s.qsum.data(), l, grad_key_data, grad_query_data, s.rows.data());
+        g.Backward(item, s.qsum.data(), s.key.data(), l,
+                   g.has_key() ? key_sums.data() + item * key_sums_per_item : nullptr,
+                   grad_key_data, grad_query_data, s.rows.data());
       }
     });
 
-    variable_list grads{grad_key};
+    variable_list grads{torch::Tensor(), torch::Tensor(), torch::Tensor()};
+    if (g.has_key()) {
+      // d bias and d weight of the key's convolution: per item, then per channel.
+      std::vector<double> per_channel(channels * key_sums_per_item, 0.0);
+      for (int64_t item = 0; item < g.items(); ++item) {
+        for (int64_t j = 0; j < key_sums_per_item; ++j) {
+          per_channel[(item % channels) * key_sums_per_item + j] +=
+              key_sums[item * key_sums_per_item + j];
+        }
+      }
+      const torch::Tensor sums =
+          torch::tensor(per_channel, torch::TensorOptions().dtype(torch::kFloat64))
+              .view({channels, key_sums_per_item})
+              .to(key_weight.scalar_type());
+      grads[1] = sums.slice(1, 1).reshape(key_weight.sizes());
+      grads[2] = sums.select(1, 0).contiguous();
+      if (grad_input) {
+        // d input = key_weight^T d key, channel by channel of each pixel.
+        grads[0] = F::conv2d(grad_key, key_weight.to(torch::kFloat32).permute({1, 0, 2, 3}));
+      }
+    }
     for (auto& gq : grad_queries) grads.push_back(gq);
     grads.push_back(grad_weight);
     grads.push_back(torch::zeros_like(grad_weight));  // bias: sum g = 0
@@ -494,9 +594,16 @@ class FusedAttentionPointsFunction
 
 }  // namespace
 
+torch::Tensor ComposeAttentionKey(const AttentionMapFactors& factors) {
+  CheckFactors(factors);
+  TORCH_CHECK(factors.has_key(), "SA's map has no key");
+  return F::conv2d(factors.key_input, factors.key_weight,
+                   F::Conv2dFuncOptions().bias(factors.key_bias));
+}
+
 torch::Tensor ComposeAttentionMap(const AttentionMapFactors& factors) {
   CheckFactors(factors);
-  const torch::Tensor& full = factors.key.defined() ? factors.key : factors.queries[0];
+  const torch::Tensor& full = factors.has_key() ? factors.key_input : factors.queries[0];
   const int64_t h = full.size(2), w = full.size(3);
   torch::Tensor query_sum;
   for (const auto& q : factors.queries) {
@@ -513,8 +620,8 @@ torch::Tensor ComposeAttentionMap(const AttentionMapFactors& factors) {
     query_sum = query_sum.defined() ? query_sum + query : query;
   }
   // mean_s(Query_s * Key) = Key * (sum_s Query_s) / S: one full-resolution product, not three.
-  if (!factors.key.defined()) return factors.scale == 1.0 ? query_sum : query_sum * factors.scale;
-  return factors.key * query_sum.mul(factors.scale);
+  if (!factors.has_key()) return factors.scale == 1.0 ? query_sum : query_sum * factors.scale;
+  return ComposeAttentionKey(factors) * query_sum.mul(factors.scale);
 }
 
 torch::Tensor FusedAttentionPoints(const AttentionMapFactors& factors,
@@ -523,14 +630,16 @@ torch::Tensor FusedAttentionPoints(const AttentionMapFactors& factors,
   for (const auto& t : factors.queries) {
     TORCH_CHECK(t.is_cpu() && t.scalar_type() == torch::kFloat32, "CPU float32 queries only");
   }
-  TORCH_CHECK(!factors.key.defined() ||
-                  (factors.key.is_cpu() && factors.key.scalar_type() == torch::kFloat32),
-              "CPU float32 key only");
-  const c10::optional<torch::Tensor> key =
-      factors.key.defined() ? c10::optional<torch::Tensor>(factors.key) : c10::nullopt;
-  return FusedAttentionPointsFunction::apply(key, torch::TensorList(factors.queries), norm.weight,
-                                             norm.bias,
-                                             FusedSettings{factors.resize, factors.scale, norm});
+  TORCH_CHECK(!factors.has_key() || (factors.key_input.is_cpu() &&
+                                     factors.key_input.scalar_type() == torch::kFloat32),
+              "CPU float32 key input only");
+  const auto optional = [](const torch::Tensor& t) {
+    return t.defined() ? c10::optional<torch::Tensor>(t) : c10::nullopt;
+  };
+  return FusedAttentionPointsFunction::apply(
+      optional(factors.key_input), optional(factors.key_weight), optional(factors.key_bias),
+      torch::TensorList(factors.queries), norm.weight, norm.bias,
+      FusedSettings{factors.resize, factors.scale, norm});
 }
 
 torch::Tensor ComposedAttentionPoints(const AttentionMapFactors& factors,

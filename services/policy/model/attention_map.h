@@ -12,14 +12,24 @@ namespace msact::policy {
 
 /// What the fused map of one SpatialAttention pass is made of:
 /// map = scale * key * sum_s Resize(queries[s]) at the key's resolution (MSA), or
-/// map = scale * queries[0] at its own resolution (SA: `key` undefined, one query).
-/// All float32 (N, C, h, w); C = number of points.
+/// map = scale * queries[0] at its own resolution (SA: no key, one query).
+/// MSA's key is the 1x1 convolution key = key_weight * key_input + key_bias, given by its input
+/// and weights: the fused kernel computes it where the map needs it, so that no (N, C, H, W)
+/// key, nor its gradient, is ever allocated (the input is kept by the first stage anyway).
+/// All float32; C = number of points.
 struct AttentionMapFactors {
-  torch::Tensor key;                   ///< (N, C, H, W), or undefined
+  torch::Tensor key_input;             ///< (N, I, H, W), I <= 4, any layout; undefined for SA
+  torch::Tensor key_weight;            ///< (C, I, 1, 1)
+  torch::Tensor key_bias;              ///< (C)
   std::vector<torch::Tensor> queries;  ///< (N, C, h_s, w_s), h_s <= H, w_s <= W; 1 to 3
   QueryResize resize = QueryResize::kBilinear;
   double scale = 1.0;
+
+  bool has_key() const { return key_input.defined(); }
 };
+
+/// The key of `factors` (has_key()) by ATen's convolution: (N, C, H, W).
+torch::Tensor ComposeAttentionKey(const AttentionMapFactors& factors);
 
 /// The BatchNorm2d that normalises the map, and the softmax temperature T its output is divided
 /// by before the soft-argmax: logits = BatchNorm(map) / T.
@@ -43,9 +53,10 @@ torch::Tensor ComposedAttentionPoints(const AttentionMapFactors& factors,
 /// The same points and gradients (to float32 rounding) in one CPU kernel: every frame and
 /// channel is resampled, multiplied, normalised and soft-argmaxed in a buffer the size of one
 /// map, and the backward pass recomputes them from the factors. So no full-resolution tensor is
-/// allocated besides the gradients, and none is kept for the backward but the factors (which
-/// the convolutions that made them keep anyway). Differentiable in the factors' tensors and the
-/// norm's weight and bias; updates the running statistics as BatchNorm2d does. CPU only.
+/// allocated besides the gradients (of the key's input only where it requires one), and none is
+/// kept for the backward but the factors (which the convolutions that made them keep anyway).
+/// Differentiable in the factors' tensors and the norm's weight and bias; updates the running
+/// statistics as BatchNorm2d does. CPU only.
 torch::Tensor FusedAttentionPoints(const AttentionMapFactors& factors,
                                    const AttentionMapNorm& norm);
 

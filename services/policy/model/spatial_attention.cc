@@ -99,29 +99,32 @@ SpatialAttentionImpl::SpatialAttentionImpl(const ModelConfig& c)
 }
 
 AttentionMapFactors SpatialAttentionImpl::Factors(const torch::Tensor& images) {
-  std::vector<torch::Tensor> stage_out;
   // oneDNN (large batches, see ForwardSmallConv) works in channels-last natively; given
   // channels-first it reorders every input and gradient.
   const torch::Tensor input = images.is_cpu() && images.size(0) >= kOneDnnMinFrames
                                   ? images.contiguous(at::MemoryFormat::ChannelsLast)
                                   : images;
-  torch::Tensor x = input;
-  for (auto& stage : stages_) {
-    x = ForwardStage(stage, x);
-    stage_out.push_back(x);
-  }
   AttentionMapFactors factors;
   factors.resize = query_resize_;
-  if (variant_ == Variant::kSa) {
-    factors.queries.push_back(
-        ForwardSmallConv(*query_projs_[0], stage_out.back()).to(torch::kFloat32));
-    return factors;
+  torch::Tensor x = input;
+  for (size_t s = 0; s < stages_.size(); ++s) {
+    x = ForwardStage(stages_[s], x);
+    // Each query right after its stage: autograd runs the latest-made operation first, so the
+    // backward pass then finishes a stage (its query's gradient and the next stage's, summed)
+    // before it starts the one before, and holds the activation gradients of one stage at a
+    // time, not of all three at once (MSACT's pass over 800 frames of 120x160 in fp32 peaked
+    // 293 MiB lower, at 2,520 MiB).
+    if (variant_ == Variant::kMsact || s + 1 == stages_.size()) {
+      factors.queries.push_back(
+          ForwardSmallConv(*query_projs_[factors.queries.size()], x).to(torch::kFloat32));
+    }
   }
-  for (size_t s = 0; s < stage_out.size(); ++s) {
-    factors.queries.push_back(ForwardSmallConv(*query_projs_[s], stage_out[s]).to(torch::kFloat32));
-  }
-  factors.key = ForwardSmallConv(*key_proj_, input).to(torch::kFloat32);
-  factors.scale = 1.0 / (static_cast<double>(stage_out.size()) *
+  if (variant_ == Variant::kSa) return factors;
+  // The key's 1x1 convolution is computed inside the map (attention_map.h): never stored.
+  factors.key_input = input.to(torch::kFloat32);
+  factors.key_weight = key_proj_->weight;
+  factors.key_bias = key_proj_->bias;
+  factors.scale = 1.0 / (static_cast<double>(stages_.size()) *
                          std::sqrt(static_cast<double>(images.size(2) * images.size(3))));
   return factors;
 }

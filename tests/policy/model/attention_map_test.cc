@@ -10,7 +10,8 @@ namespace {
 
 using PointsFn = std::function<torch::Tensor(const AttentionMapFactors&, const AttentionMapNorm&)>;
 
-// Random factors of an MSA map (a key and three stride-2 queries) or an SA map (one query), a
+// Random factors of an MSA map (a key's RGB input and 1x1 convolution, and three stride-2
+// queries) or an SA map (one query), a
 // normalisation, and everything one evaluation of them gives: points, gradients of a random
 // weighting of the points, and the running statistics after it.
 struct MapCase {
@@ -18,7 +19,9 @@ struct MapCase {
     torch::manual_seed(11);
     constexpr int64_t kFrames = 5, kChannels = 3, kHeight = 16, kWidth = 24;
     if (with_key) {
-      factors.key = torch::randn({kFrames, kChannels, kHeight, kWidth});
+      factors.key_input = torch::randn({kFrames, 3, kHeight, kWidth});
+      factors.key_weight = torch::randn({kChannels, 3, 1, 1});
+      factors.key_bias = torch::randn({kChannels});
       for (int64_t shrink : {2, 4, 8}) {
         factors.queries.push_back(
             torch::randn({kFrames, kChannels, kHeight / shrink, kWidth / shrink}));
@@ -37,13 +40,23 @@ struct MapCase {
     point_weights = torch::randn({kFrames, kChannels, 2});
   }
 
-  // Evaluates `points_fn` on copies of the factors and norm in `dtype`.
-  void Run(const PointsFn& points_fn, torch::ScalarType dtype) {
+  // Evaluates `points_fn` on copies of the factors and norm in `dtype`; the key's input in
+  // `input_format`, and with a gradient unless `input_constant` (as the images the model sees).
+  void Run(const PointsFn& points_fn, torch::ScalarType dtype,
+           at::MemoryFormat input_format = at::MemoryFormat::Contiguous,
+           bool input_constant = false) {
     AttentionMapFactors f = factors;
     auto leaf = [dtype](const torch::Tensor& t) {
       return t.to(dtype).detach().set_requires_grad(true);
     };
-    if (f.key.defined()) f.key = leaf(f.key);
+    if (f.has_key()) {
+      f.key_input = f.key_input.to(dtype)
+                        .contiguous(input_format)
+                        .detach()
+                        .set_requires_grad(!input_constant);
+      f.key_weight = leaf(f.key_weight);
+      f.key_bias = leaf(f.key_bias);
+    }
     for (auto& q : f.queries) q = leaf(q);
     AttentionMapNorm n = norm;
     n.weight = leaf(n.weight);
@@ -53,7 +66,11 @@ struct MapCase {
     points = points_fn(f, n);
     (points * point_weights.to(dtype)).sum().backward();
     grads.clear();
-    if (f.key.defined()) grads.push_back(f.key.grad());
+    if (f.has_key()) {
+      for (const torch::Tensor* t : {&f.key_input, &f.key_weight, &f.key_bias}) {
+        grads.push_back(t->grad());
+      }
+    }
     for (auto& q : f.queries) grads.push_back(q.grad());
     grads.push_back(n.weight.grad());
     grads.push_back(n.bias.grad());
@@ -75,7 +92,8 @@ double RelativeError(const torch::Tensor& a, const torch::Tensor& b) {
 }
 
 // The fused kernel (float32) against the ATen composition in float64: points, the gradients of
-// the key, every query, the weight and the bias, and the running statistics.
+// the key's input, weight and bias, every query, the normalisation's weight and bias, and the
+// running statistics.
 void ExpectFusedMatchesComposed(bool with_key, QueryResize resize, bool training,
                                 double temperature) {
   const std::string label = std::string(with_key ? "msa" : "sa") + " " + ToString(resize) +
@@ -131,7 +149,9 @@ TEST(AttentionMapTest, FusedKernelMatchesAtThePapersTemperature) {
   torch::NoGradGuard no_grad;
   const torch::Tensor dut = FusedAttentionPoints(fused.factors, fused.norm);
   AttentionMapFactors f64 = composed.factors;
-  f64.key = f64.key.to(torch::kFloat64);
+  for (torch::Tensor* t : {&f64.key_input, &f64.key_weight, &f64.key_bias}) {
+    *t = t->to(torch::kFloat64);
+  }
   for (auto& q : f64.queries) q = q.to(torch::kFloat64);
   AttentionMapNorm n64 = composed.norm;
   for (torch::Tensor* t : {&n64.weight, &n64.bias, &n64.running_mean, &n64.running_var}) {
@@ -143,10 +163,28 @@ TEST(AttentionMapTest, FusedKernelMatchesAtThePapersTemperature) {
   EXPECT_FALSE(dut.requires_grad());
 }
 
+// The model hands the key's input over channels-last (for oneDNN) and without a gradient: the
+// kernel reads it in place, and the key's weight and bias get the same gradients.
+TEST(AttentionMapTest, FusedKernelReadsAChannelsLastKeyInputWithoutAGradient) {
+  MapCase channels_first(true, QueryResize::kBilinear, true, 0.5);
+  channels_first.Run(FusedAttentionPoints, torch::kFloat32);
+  MapCase channels_last(true, QueryResize::kBilinear, true, 0.5);
+  channels_last.Run(FusedAttentionPoints, torch::kFloat32, at::MemoryFormat::ChannelsLast, true);
+  EXPECT_LT(RelativeError(channels_last.points, channels_first.points), 1e-6);
+  ASSERT_EQ(channels_last.grads.size(), channels_first.grads.size());
+  EXPECT_FALSE(channels_last.grads[0].defined());  // the input's
+  for (size_t i = 1; i < channels_last.grads.size(); ++i) {
+    EXPECT_LT(RelativeError(channels_last.grads[i], channels_first.grads[i]), 1e-5) << i;
+  }
+}
+
 TEST(AttentionMapTest, FusedKernelRejectsFactorsThatDoNotFit) {
   MapCase bad(true, QueryResize::kBilinear, true, 0.5);
   bad.factors.queries[1] = torch::randn({4, 3, 8, 12});  // 4 frames, the key has 5
   EXPECT_THROW(FusedAttentionPoints(bad.factors, bad.norm), c10::Error);
+  MapCase bad_key(true, QueryResize::kBilinear, true, 0.5);
+  bad_key.factors.key_weight = torch::randn({3, 2, 1, 1});  // 2 input channels, the input has 3
+  EXPECT_THROW(FusedAttentionPoints(bad_key.factors, bad_key.norm), c10::Error);
   MapCase two_without_key(false, QueryResize::kBilinear, true, 0.5);
   two_without_key.factors.queries.push_back(two_without_key.factors.queries[0]);
   EXPECT_THROW(FusedAttentionPoints(two_without_key.factors, two_without_key.norm), c10::Error);

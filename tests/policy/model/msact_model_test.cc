@@ -329,13 +329,13 @@ TEST_F(MsactModelTest, RecomputedAttentionTargetsGiveTheSameLossGradientsAndStat
 }
 
 // What recomputing is for: the targets' activations are no longer held while the backbone's
-// and the transformer's are. Held, the step peaks at the forward's end with them; recomputed,
-// at the larger of the rest's own peak (here inside the backbone's backward) and the
-// recomputation's, so it drops by part of what their forward keeps (here 0.25 of 0.95 MiB).
+// and the transformer's are. So a recomputed step peaks at the larger of its two phases: the
+// rest of the step (as with stop-gradient targets, which keep nothing) and the targets' pass
+// with its graph alone; held, it peaks higher than both.
 TEST_F(MsactModelTest, RecomputedAttentionTargetsLowerTheStepsPeakTensorMemory) {
   TensorMemoryMeter::Install();
   ModelConfig c = TinyConfig(Variant::kMsact, 1);
-  c.image_height_px = 128;  // the backbone's activations the larger part
+  c.image_height_px = 128;  // the backbone's activations comparable with the targets'
   c.image_width_px = 192;
   const ModelInput input = RandomInput(c);
   const TrainingTargets targets = RandomTargets(c, 0);
@@ -346,25 +346,29 @@ TEST_F(MsactModelTest, RecomputedAttentionTargetsLowerTheStepsPeakTensorMemory) 
     work();
     return TensorMemoryMeter::PeakMb() - before_mb;
   };
-  const auto step_peak_mb = [&](bool recompute) {
-    c.recompute_attention_targets = recompute;
-    MsactModel model(c);
+  const auto step_peak_mb = [&](bool recompute, bool detach) {
+    ModelConfig config = c;
+    config.recompute_attention_targets = recompute;
+    config.detach_attention_targets = detach;
+    MsactModel model(config);
     StepGradients(model, input, targets, 7);  // allocates every gradient once
     return peak_mb([&] { StepGradients(model, input, targets, 7); });
   };
-  const double held_mb = step_peak_mb(false);
-  const double recomputed_mb = step_peak_mb(true);
-
-  // What the targets' forward keeps for their backward: held at the step's peak unless
-  // recomputed.
+  const double held_mb = step_peak_mb(false, false);
+  const double recomputed_mb = step_peak_mb(true, false);
+  const double rest_mb = step_peak_mb(false, true);
   MsactModel model(c);
   model->train();
-  const double before_mb = TensorMemoryMeter::CurrentMb();
-  const torch::Tensor points = model->ExtractPoints(0, targets.future_frames[0].flatten(0, 1));
-  const double kept_mb = TensorMemoryMeter::CurrentMb() - before_mb;
-  EXPECT_GT(held_mb - recomputed_mb, 0.2 * kept_mb)
-      << "step peak " << held_mb << " MiB held, " << recomputed_mb << " MiB recomputed; the "
-      << "targets' forward keeps " << kept_mb << " MiB";
+  const torch::Tensor frames = targets.future_frames[0].flatten(0, 1);
+  model->ExtractPoints(0, frames).sum().backward();  // allocates every gradient once
+  const double pass_mb = peak_mb([&] { model->ExtractPoints(0, frames).sum().backward(); });
+
+  const std::string figures = "step peak " + std::to_string(held_mb) + " MiB held, " +
+                              std::to_string(recomputed_mb) + " recomputed, " +
+                              std::to_string(rest_mb) + " without the targets' graph; their " +
+                              "pass alone " + std::to_string(pass_mb);
+  EXPECT_LT(recomputed_mb, 1.02 * std::max(rest_mb, pass_mb) + 0.02) << figures;
+  EXPECT_GT(held_mb, 1.02 * recomputed_mb + 0.02) << figures;
 }
 
 TEST_F(MsactModelTest, InferenceIsDeterministicAndIgnoresTheCvae) {
