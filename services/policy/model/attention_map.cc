@@ -87,8 +87,7 @@ class MapGeometry {
       input_stride_ = key_input.stride(1);
       pixel_stride_ = key_input.stride(3);
       TORCH_CHECK(key_input.stride(2) == width_ * pixel_stride_,
-                  "key input pixels not evenly "
-                  "strided");
+                  "the key input's pixels must be evenly strided");
       const torch::Tensor w = key_weight.to(torch::kFloat32).contiguous();
       const torch::Tensor b = key_bias.to(torch::kFloat32).contiguous();
       key_weight_.assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
