@@ -3,6 +3,7 @@ msact_add_test(NAME experiment_unit_test
                        protocol_test.cc report_test.cc stage_plan_test.cc
                LIBS msact_experiment LABELS experiment)
 target_include_directories(experiment_unit_test PRIVATE "${PROJECT_SOURCE_DIR}")
+target_compile_definitions(experiment_unit_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The runner end to end on a toy protocol with the real msact-sim and msact-policy, killed and
 # resumed.

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "tests/experiment/protocol_fixture.h"
 
@@ -66,6 +68,30 @@ TEST_F(ProtocolTest, HashChangesWithWhatResultsDependOnOnly) {
   // The model file counts by its contents.
   std::ofstream(dir_.path() / "model.json") << R"({"hidden_dim": 64})";
   EXPECT_NE(Parse(text).hash, hash);
+}
+
+// The protocols users run: each loads, points at model configs that exist, and has its own
+// output directory and LCM network, so that any two can run side by side.
+TEST(ShippedProtocolTest, EveryProtocolLoadsWithItsOwnOutputAndNetwork) {
+  std::set<std::string> output_dirs, lcm_urls;
+  int loaded = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(MSACT_SOURCE_DIR) + "/config/experiments")) {
+    if (entry.path().extension() != ".toml") continue;
+    SCOPED_TRACE(entry.path().string());
+    Protocol p;
+    ASSERT_NO_THROW(p = LoadProtocol(entry.path().string()));
+    for (const VariantSpec& v : p.variants) {
+      if (!v.training.model_config.empty()) {
+        EXPECT_TRUE(std::filesystem::is_regular_file(v.training.model_config))
+            << v.name << ": " << v.training.model_config;
+      }
+    }
+    EXPECT_TRUE(output_dirs.insert(p.output_dir).second) << p.output_dir;
+    EXPECT_TRUE(lcm_urls.insert(p.lcm_url).second) << p.lcm_url;
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 3);
 }
 
 }  // namespace

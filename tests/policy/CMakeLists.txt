@@ -16,6 +16,7 @@ msact_add_test(NAME policy_model_test
     model/train_step_test.cc
     model/transformer_test.cc
   LIBS msact_policy_model LABELS policy)
+target_compile_definitions(policy_model_test PRIVATE MSACT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The bench in its own process: it raises the peak resident memory HostMemoryTest measures.
 msact_add_test(NAME policy_bench_test SOURCES model/benchmark_test.cc
                LIBS msact_policy_model LABELS policy)

@@ -1,6 +1,7 @@
 #include "services/policy/model/model_config.h"
 
 #include <algorithm>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -13,10 +14,34 @@ void Require(bool condition, const std::string& what) {
   if (!condition) throw PolicyConfigError("invalid model config: " + what);
 }
 
-template <typename T>
-void ReadIfPresent(const json& j, const char* key, T* value) {
-  if (j.contains(key)) *value = j.at(key).get<T>();
-}
+// Reads a JSON object's keys and remembers which it read, so that a key no field has (a typo
+// such as "attention_target_strid") is an error rather than a setting silently left at its
+// default.
+class FieldReader {
+ public:
+  explicit FieldReader(const json& j) : j_(j) {
+    if (!j.is_object()) throw PolicyConfigError("model config JSON must be an object");
+  }
+  bool Has(const char* key) {
+    read_.insert(key);
+    return j_.contains(key);
+  }
+  template <typename T>
+  void ReadIfPresent(const char* key, T* value) {
+    if (Has(key)) *value = j_.at(key).get<T>();
+  }
+  void RejectUnknownKeys() const {
+    for (const auto& item : j_.items()) {
+      if (read_.count(item.key()) == 0) {
+        throw PolicyConfigError("model config: unknown key '" + item.key() + "'");
+      }
+    }
+  }
+
+ private:
+  const json& j_;
+  std::set<std::string> read_;
+};
 
 }  // namespace
 
@@ -131,35 +156,37 @@ ModelConfig ModelConfigFromJson(const std::string& json_text) {
   ModelConfig c;
   try {
     const json j = json::parse(json_text);
-    if (j.contains("variant")) c.variant = ParseVariant(j.at("variant").get<std::string>());
-    ReadIfPresent(j, "camera_names", &c.camera_names);
-    ReadIfPresent(j, "attention_camera_names", &c.attention_camera_names);
-    ReadIfPresent(j, "image_height_px", &c.image_height_px);
-    ReadIfPresent(j, "image_width_px", &c.image_width_px);
-    ReadIfPresent(j, "num_joints", &c.num_joints);
-    ReadIfPresent(j, "backbone_base_channels", &c.backbone_base_channels);
-    ReadIfPresent(j, "hidden_dim", &c.hidden_dim);
-    ReadIfPresent(j, "num_heads", &c.num_heads);
-    ReadIfPresent(j, "feedforward_dim", &c.feedforward_dim);
-    ReadIfPresent(j, "num_encoder_layers", &c.num_encoder_layers);
-    ReadIfPresent(j, "num_decoder_layers", &c.num_decoder_layers);
-    ReadIfPresent(j, "dropout", &c.dropout);
-    ReadIfPresent(j, "chunk_size", &c.chunk_size);
-    ReadIfPresent(j, "latent_dim", &c.latent_dim);
-    ReadIfPresent(j, "num_points", &c.num_points);
-    ReadIfPresent(j, "attention_image_height_px", &c.attention_image_height_px);
-    ReadIfPresent(j, "attention_image_width_px", &c.attention_image_width_px);
-    ReadIfPresent(j, "attention_stage_channels", &c.attention_stage_channels);
-    ReadIfPresent(j, "attention_stage_stride", &c.attention_stage_stride);
-    if (j.contains("query_resize")) {
+    FieldReader r(j);
+    if (r.Has("variant")) c.variant = ParseVariant(j.at("variant").get<std::string>());
+    r.ReadIfPresent("camera_names", &c.camera_names);
+    r.ReadIfPresent("attention_camera_names", &c.attention_camera_names);
+    r.ReadIfPresent("image_height_px", &c.image_height_px);
+    r.ReadIfPresent("image_width_px", &c.image_width_px);
+    r.ReadIfPresent("num_joints", &c.num_joints);
+    r.ReadIfPresent("backbone_base_channels", &c.backbone_base_channels);
+    r.ReadIfPresent("hidden_dim", &c.hidden_dim);
+    r.ReadIfPresent("num_heads", &c.num_heads);
+    r.ReadIfPresent("feedforward_dim", &c.feedforward_dim);
+    r.ReadIfPresent("num_encoder_layers", &c.num_encoder_layers);
+    r.ReadIfPresent("num_decoder_layers", &c.num_decoder_layers);
+    r.ReadIfPresent("dropout", &c.dropout);
+    r.ReadIfPresent("chunk_size", &c.chunk_size);
+    r.ReadIfPresent("latent_dim", &c.latent_dim);
+    r.ReadIfPresent("num_points", &c.num_points);
+    r.ReadIfPresent("attention_image_height_px", &c.attention_image_height_px);
+    r.ReadIfPresent("attention_image_width_px", &c.attention_image_width_px);
+    r.ReadIfPresent("attention_stage_channels", &c.attention_stage_channels);
+    r.ReadIfPresent("attention_stage_stride", &c.attention_stage_stride);
+    if (r.Has("query_resize")) {
       c.query_resize = ParseQueryResize(j.at("query_resize").get<std::string>());
     }
-    ReadIfPresent(j, "softmax_temperature", &c.softmax_temperature);
-    ReadIfPresent(j, "kl_weight", &c.kl_weight);
-    ReadIfPresent(j, "attention_loss_weight", &c.attention_loss_weight);
-    ReadIfPresent(j, "detach_attention_targets", &c.detach_attention_targets);
-    ReadIfPresent(j, "attention_target_stride", &c.attention_target_stride);
-    ReadIfPresent(j, "recompute_attention_targets", &c.recompute_attention_targets);
+    r.ReadIfPresent("softmax_temperature", &c.softmax_temperature);
+    r.ReadIfPresent("kl_weight", &c.kl_weight);
+    r.ReadIfPresent("attention_loss_weight", &c.attention_loss_weight);
+    r.ReadIfPresent("detach_attention_targets", &c.detach_attention_targets);
+    r.ReadIfPresent("attention_target_stride", &c.attention_target_stride);
+    r.ReadIfPresent("recompute_attention_targets", &c.recompute_attention_targets);
+    r.RejectUnknownKeys();
   } catch (const json::exception& e) {
     throw PolicyConfigError(std::string("malformed model config JSON: ") + e.what());
   }

@@ -110,7 +110,7 @@ void Validate(const ModelConfig& config);
 /// JSON text of the config (all fields, variant and modes as names).
 std::string ToJson(const ModelConfig& config);
 /// Parses ToJson's output. Missing fields keep their defaults. @throws PolicyConfigError on
-/// malformed JSON, unknown names or an invalid result (Validate).
+/// malformed JSON, a key no field has, unknown names or an invalid result (Validate).
 ModelConfig ModelConfigFromJson(const std::string& json_text);
 
 /// Per-joint normalisation statistics of the training data (ACT: std clipped below at 0.01).

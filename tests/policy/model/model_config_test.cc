@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
 namespace msact::policy {
 namespace {
 
@@ -40,7 +44,33 @@ TEST(ModelConfigTest, RejectsInconsistentSettings) {
   }
   EXPECT_THROW(ParseVariant("detr"), PolicyConfigError);
   EXPECT_THROW(ModelConfigFromJson("{not json"), PolicyConfigError);
+  EXPECT_THROW(ModelConfigFromJson("[4]"), PolicyConfigError);
   EXPECT_NO_THROW(Validate(ModelConfig()));
+}
+
+TEST(ModelConfigTest, AKeyNoFieldHasIsAnErrorNamingIt) {
+  try {
+    ModelConfigFromJson(R"({"chunk_size": 20, "attention_target_strid": 4})");
+    FAIL() << "a misspelt key was read as the default";
+  } catch (const PolicyConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'attention_target_strid'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(ModelConfigFromJson(R"({"attention_target_stride": 4})").attention_target_stride, 4);
+}
+
+// The model configs the experiment protocols and the README point at.
+TEST(ModelConfigTest, EveryShippedModelConfigLoads) {
+  int loaded = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(MSACT_SOURCE_DIR) + "/config/models")) {
+    if (entry.path().extension() != ".json") continue;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NO_THROW(ModelConfigFromJson(text)) << entry.path();
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 3);
 }
 
 TEST(ModelConfigTest, DefaultAttentionCamerasPreferTopAndFront) {
