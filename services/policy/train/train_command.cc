@@ -31,12 +31,17 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
   cmd->add_option("--episodes", c.episode_dir, "directory of episode_*.hdf5")->required();
   cmd->add_option("--output", c.output_dir, "run directory (checkpoints, metrics, curve)")
       ->required();
-  cmd->add_option("--variant", flags->variant, "act | sa | msact");
-  cmd->add_option("--cameras", flags->cameras, "comma-separated camera names, input order");
+  cmd->add_option("--variant", flags->variant,
+                  "act | sa | msact (default: --model-config's, else msact)");
+  cmd->add_option(
+      "--cameras", flags->cameras,
+      "comma-separated camera names, input order (default: --model-config's, else top)");
   cmd->add_option("--attention-cameras", flags->attention_cameras,
-                  "cameras with an attention module (default: top and front where present)");
+                  "cameras with an attention module (default: --model-config's, else top and front "
+                  "where present)");
   cmd->add_option("--image", flags->image,
-                  "resize frames to HxW [px] (default: as stored; smaller for CPU machines)")
+                  "resize frames to HxW [px] (default: as stored, whatever --model-config says; "
+                  "smaller for CPU machines)")
       ->check(ImageSizeCheck());
   cmd->add_option("--model-config", flags->model_config_json,
                   "ModelConfig JSON file (e.g. a checkpoint's config.json \"model\") as the base");
@@ -93,12 +98,16 @@ TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
   if (flags.attention_loss_weight) m.attention_loss_weight = *flags.attention_loss_weight;
   if (flags.attention_target_stride) m.attention_target_stride = *flags.attention_target_stride;
   if (flags.recompute_attention_targets) m.recompute_attention_targets = true;
-  m.variant = ParseVariant(flags.variant);
+  if (flags.variant) m.variant = ParseVariant(*flags.variant);
   config.precision = ParsePrecision(flags.precision);
-  m.camera_names = SplitList(flags.cameras);
-  m.attention_camera_names = flags.attention_cameras.empty()
-                                 ? DefaultAttentionCameras(m.camera_names)
-                                 : SplitList(flags.attention_cameras);
+  if (flags.cameras) m.camera_names = SplitList(*flags.cameras);
+  if (flags.attention_cameras) {
+    m.attention_camera_names = SplitList(*flags.attention_cameras);
+  } else if (flags.cameras || flags.model_config_json.empty()) {
+    m.attention_camera_names = DefaultAttentionCameras(m.camera_names);
+  }
+  // The image size is the data's (resized to --image, else as stored), not the model file's:
+  // a file that does not name one would otherwise resize every frame to the default 480x640.
   m.image_height_px = 0;
   m.image_width_px = 0;
   if (!flags.image.empty()) {

@@ -12,11 +12,13 @@ namespace msact::policy {
 /// Flags of `msact-policy train`, parsed into a TrainConfig by RunTrainCommand.
 struct TrainFlags {
   TrainConfig config;
-  std::string variant = "msact";
-  std::string cameras = "top";
-  std::string attention_cameras;  ///< empty: DefaultAttentionCameras
-  std::string image;              ///< "HxW" override; empty: as stored
   std::string model_config_json;  ///< a ModelConfig JSON file as the base of the model settings
+  // Without the flag: the --model-config file's, else ModelConfig's defaults (msact, "top").
+  std::optional<std::string> variant;
+  std::optional<std::string> cameras;  ///< comma-separated, in input order
+  /// Without the flag: the file's unless --cameras is given, else DefaultAttentionCameras.
+  std::optional<std::string> attention_cameras;
+  std::string image;  ///< "HxW"; empty: as stored (a file's image size is not used)
   // Model settings given as flags: they win over the file's (they are what the command line
   // asks for, e.g. the experiment's msact_no_latt variant passes --attention-loss-weight 0).
   std::optional<int> chunk_size;

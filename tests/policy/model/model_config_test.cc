@@ -59,18 +59,21 @@ TEST(ModelConfigTest, AKeyNoFieldHasIsAnErrorNamingIt) {
   EXPECT_EQ(ModelConfigFromJson(R"({"attention_target_stride": 4})").attention_target_stride, 4);
 }
 
-// The model configs the experiment protocols and the README point at.
+// The model configs the experiment protocols, the quick start and the README point at.
 TEST(ModelConfigTest, EveryShippedModelConfigLoads) {
   int loaded = 0;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(std::string(MSACT_SOURCE_DIR) + "/config/models")) {
-    if (entry.path().extension() != ".json") continue;
-    std::ifstream in(entry.path());
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    EXPECT_NO_THROW(ModelConfigFromJson(text)) << entry.path();
-    ++loaded;
+  for (const char* dir : {"/config/models", "/config/policy"}) {
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::string(MSACT_SOURCE_DIR) + dir)) {
+      if (entry.path().extension() != ".json") continue;
+      std::ifstream in(entry.path());
+      const std::string text((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+      EXPECT_NO_THROW(ModelConfigFromJson(text)) << entry.path();
+      ++loaded;
+    }
   }
-  EXPECT_GE(loaded, 3);
+  EXPECT_GE(loaded, 4);
 }
 
 TEST(ModelConfigTest, DefaultAttentionCamerasPreferTopAndFront) {

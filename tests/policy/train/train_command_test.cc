@@ -51,5 +51,35 @@ TEST(TrainCommandTest, ModelSettingsGivenAsFlagsWinOverTheModelConfigFile) {
   EXPECT_EQ(defaults.model.chunk_size, ModelConfig{}.chunk_size);
 }
 
+// A checkpoint's model config as the base trains the same model: its variant and cameras unless
+// flags name others.
+TEST(TrainCommandTest, TheModelConfigFilesVariantAndCamerasAreKeptUnlessFlagsNameOthers) {
+  testing::ScopedTempDir dir("msact_train_command");
+  const std::string file = (dir.path() / "model.json").string();
+  std::ofstream(file) << R"({"variant": "sa", "camera_names": ["top", "front", "left_wrist"],
+                             "attention_camera_names": ["front"], "image_height_px": 96,
+                             "image_width_px": 128})";
+  const TrainConfig from_file = Resolve({"--model-config", file});
+  EXPECT_EQ(from_file.model.variant, Variant::kSa);
+  EXPECT_EQ(from_file.model.camera_names, (std::vector<std::string>{"top", "front", "left_wrist"}));
+  EXPECT_EQ(from_file.model.attention_camera_names, std::vector<std::string>{"front"});
+  EXPECT_EQ(from_file.model.image_height_px, 0) << "frames as stored unless --image";
+
+  const TrainConfig flags_win =
+      Resolve({"--model-config", file, "--variant", "act", "--cameras", "top,front"});
+  EXPECT_EQ(flags_win.model.variant, Variant::kAct);
+  EXPECT_EQ(flags_win.model.camera_names, (std::vector<std::string>{"top", "front"}));
+  EXPECT_EQ(flags_win.model.attention_camera_names, (std::vector<std::string>{"top", "front"}))
+      << "new cameras get the default attention cameras";
+  EXPECT_EQ(
+      Resolve({"--model-config", file, "--attention-cameras", "top"}).model.attention_camera_names,
+      std::vector<std::string>{"top"});
+
+  const TrainConfig no_file = Resolve({"--cameras", "top,front,left_wrist"});
+  EXPECT_EQ(no_file.model.variant, Variant::kMsact);
+  EXPECT_EQ(no_file.model.attention_camera_names, (std::vector<std::string>{"top", "front"}));
+  EXPECT_EQ(Resolve({"--image", "120x160"}).model.image_width_px, 160);
+}
+
 }  // namespace
 }  // namespace msact::policy
