@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "services/common/flag_vocabulary.h"
 #include "services/common/image_size.h"
@@ -86,12 +87,13 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags) {
 TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
   TrainConfig config = flags.config;
   ModelConfig& m = config.model;
+  bool file_names_attention_cameras = false;
   if (!flags.model_config_json.empty()) {
     std::ifstream in(flags.model_config_json);
     if (!in) throw PolicyConfigError("cannot read " + flags.model_config_json);
-    const ModelConfig base = ModelConfigFromJson(
-        std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
-    m = base;
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    m = ModelConfigFromJson(text);
+    file_names_attention_cameras = nlohmann::json::parse(text).contains("attention_camera_names");
   }
   if (flags.chunk_size) m.chunk_size = *flags.chunk_size;
   if (flags.kl_weight) m.kl_weight = *flags.kl_weight;
@@ -103,7 +105,9 @@ TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
   if (flags.cameras) m.camera_names = SplitList(*flags.cameras);
   if (flags.attention_cameras) {
     m.attention_camera_names = SplitList(*flags.attention_cameras);
-  } else if (flags.cameras || flags.model_config_json.empty()) {
+  } else if (flags.cameras || !file_names_attention_cameras ||
+             (m.attention_camera_names.empty() && m.variant != Variant::kAct)) {
+    // An ACT checkpoint's model has none: trained as sa or msact it gets the default ones.
     m.attention_camera_names = DefaultAttentionCameras(m.camera_names);
   }
   // The image size is the data's (resized to --image, else as stored), not the model file's:

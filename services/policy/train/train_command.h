@@ -16,7 +16,8 @@ struct TrainFlags {
   // Without the flag: the --model-config file's, else ModelConfig's defaults (msact, "top").
   std::optional<std::string> variant;
   std::optional<std::string> cameras;  ///< comma-separated, in input order
-  /// Without the flag: the file's unless --cameras is given, else DefaultAttentionCameras.
+  /// Without the flag: the file's where it names them (and, for sa and msact, some) and
+  /// --cameras is not given, else DefaultAttentionCameras.
   std::optional<std::string> attention_cameras;
   std::string image;  ///< "HxW"; empty: as stored (a file's image size is not used)
   // Model settings given as flags: they win over the file's (they are what the command line

@@ -75,6 +75,17 @@ TEST(TrainCommandTest, TheModelConfigFilesVariantAndCamerasAreKeptUnlessFlagsNam
       Resolve({"--model-config", file, "--attention-cameras", "top"}).model.attention_camera_names,
       std::vector<std::string>{"top"});
 
+  // An ACT checkpoint's model names no attention cameras; one that names none at all gets the
+  // default for its cameras.
+  std::ofstream(file) << R"({"variant": "act", "camera_names": ["top", "front"],
+                             "attention_camera_names": []})";
+  EXPECT_EQ(Resolve({"--model-config", file}).model.attention_camera_names.size(), 0u);
+  EXPECT_EQ(Resolve({"--model-config", file, "--variant", "msact"}).model.attention_camera_names,
+            (std::vector<std::string>{"top", "front"}));
+  std::ofstream(file) << R"({"camera_names": ["top", "front"]})";
+  EXPECT_EQ(Resolve({"--model-config", file}).model.attention_camera_names,
+            (std::vector<std::string>{"top", "front"}));
+
   const TrainConfig no_file = Resolve({"--cameras", "top,front,left_wrist"});
   EXPECT_EQ(no_file.model.variant, Variant::kMsact);
   EXPECT_EQ(no_file.model.attention_camera_names, (std::vector<std::string>{"top", "front"}));
