@@ -2,18 +2,25 @@
 
 #include <gtest/gtest.h>
 
-#include <ctime>
+#include <chrono>
 
 namespace msact {
 namespace {
 
 TEST(ClockTest, SystemClockGivesEpochMicrosecondsAndSleepsToItsDeadline) {
   SystemClock clock;
-  const int64_t before_s = static_cast<int64_t>(std::time(nullptr));
+  // Bracketed by the wall clock at full resolution: time() reads the coarse clock, which can
+  // still show the previous second a few milliseconds after a second boundary.
+  const auto epoch_us = [] {
+    return std::chrono::duration_cast<std::chrono::microseconds>(
+               std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  };
+  const int64_t before_us = epoch_us();
   const int64_t utime = clock.NowUtime();
-  const int64_t after_s = static_cast<int64_t>(std::time(nullptr));
-  EXPECT_GE(utime / 1'000'000, before_s);  // microseconds since the epoch, not ns or ms
-  EXPECT_LE(utime / 1'000'000, after_s);
+  const int64_t after_us = epoch_us();
+  EXPECT_GE(utime, before_us);  // microseconds since the epoch, not ns or ms
+  EXPECT_LE(utime, after_us);
   const int64_t start_ns = clock.MonotonicNs();
   const int64_t deadline_ns = start_ns + 2'000'000;
   clock.SleepUntilNs(deadline_ns);

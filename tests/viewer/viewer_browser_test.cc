@@ -249,9 +249,8 @@ TEST_F(ViewerBrowserTest, TheLivePageDrawsWhatTheStackPublishesAndRecordsFromThe
   WaitFor(0.5, [] { return false; });
   const json drawn = browser.Evaluate(
       "(() => { const v = " + view +
-      "; const r = v.canvas.getBoundingClientRect(); return {"
-      "frame_utime: v.overlay_frame_utime, points_px: v.points_px, points: v.points, "
-      "left: r.left, top: r.top}; })()");
+      "; return {frame_utime: v.overlay_frame_utime, points_px: v.points_px, points: v.points}; "
+      "})()");
   const auto published = attention_by_frame.find(drawn["frame_utime"].get<int64_t>());
   ASSERT_NE(published, attention_by_frame.end())
       << "the page drew points of a frame POLICY_ATTENTION never named";
@@ -261,13 +260,23 @@ TEST_F(ViewerBrowserTest, TheLivePageDrawsWhatTheStackPublishesAndRecordsFromThe
     EXPECT_NEAR(drawn["points_px"][n][0].get<double>(), a.points_px[0][n][0], 1e-3);
     EXPECT_NEAR(drawn["points_px"][n][1].get<double>(), a.points_px[0][n][1], 1e-3);
   }
-  const cv::Mat screenshot =
-      browser.Screenshot(fs::path(MSACT_TEST_ARTIFACTS_DIR) / "viewer_live.png");
+  // The paused canvas still moves on the page when a banner above it comes or goes (a service
+  // late under load): the screenshot counts only once the canvas was in the same place before
+  // and after it.
+  const std::string rect_js = "(() => { const r = " + view +
+                              ".canvas.getBoundingClientRect(); return [r.left, r.top]; })()";
+  cv::Mat screenshot;
+  json rect;
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    rect = browser.Evaluate(rect_js);
+    screenshot = browser.Screenshot(fs::path(MSACT_TEST_ARTIFACTS_DIR) / "viewer_live.png");
+    if (browser.Evaluate(rect_js) == rect) break;
+  }
   ASSERT_FALSE(screenshot.empty());
   const json& points = drawn["points"];
   for (size_t n = 0; n < points.size(); ++n) {
-    const double x = drawn["left"].get<double>() + points[n]["x"].get<double>();
-    const double y = drawn["top"].get<double>() + points[n]["y"].get<double>();
+    const double x = rect[0].get<double>() + points[n]["x"].get<double>();
+    const double y = rect[1].get<double>() + points[n]["y"].get<double>();
     // A point drawn later on top of this one hides it.
     bool covered = false;
     for (size_t m = n + 1; m < points.size(); ++m) {
