@@ -12,6 +12,9 @@ enum ExitStatus : int {
   kExitOk = 0,
   kExitFailure = 1,      ///< it ran and failed: a device, a file, the network, a lost process
   kExitConfigError = 2,  ///< it could not start as asked: a flag, a config file, a checkpoint
+  /// SIGINT/SIGTERM stopped a job (train, an experiment) before its end; what it did is kept,
+  /// and the same command continues it.
+  kExitStopped = 3,
 };
 
 /// Parses the command line. Returns nullopt to go on, or the status to exit with: kExitOk after

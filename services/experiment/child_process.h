@@ -5,6 +5,9 @@
 
 namespace msact::experiment {
 
+/// [ms] how long Stop waits after SIGTERM before SIGKILL, unless a child is given another.
+constexpr int kDefaultStopTimeoutMs = 10'000;
+
 /// A program the experiment runs, with stdout and stderr appended to a log file. The child dies
 /// with this process (PR_SET_PDEATHSIG), so a runner killed with SIGKILL leaves no training or
 /// policy behind to collide with the next run. Terminates the child (SIGTERM, then SIGKILL after
@@ -14,7 +17,7 @@ class ChildProcess {
   /// Starts argv[0] (a path) with the given arguments. @throws std::runtime_error when it cannot
   /// be started (missing executable, unwritable log).
   ChildProcess(const std::vector<std::string>& argv, const std::string& log_path,
-               int stop_timeout_ms = 10'000);
+               int stop_timeout_ms = kDefaultStopTimeoutMs);
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;

@@ -32,7 +32,12 @@ using nlohmann::json;
 constexpr char kRecordFile[] = "stage.json";
 constexpr double kRecordWallEveryS = 30;  // [s] how often a running stage's wall time is saved
 constexpr double kProgressIntervalS = 10;
-constexpr double kLockWaitS = 30;
+// [ms] how long a stopped training may take to finish its step and write the checkpoint of the
+// steps done (a paper-size step on a 2-core CPU takes about 20 s) before it is killed.
+constexpr int kTrainingStopTimeoutMs = 120'000;
+// [s] how long a run waits for the children of one killed a moment ago to exit (a training
+// child of a killed runner still ends its step and writes its checkpoint).
+constexpr double kLockWaitS = kTrainingStopTimeoutMs / 1000.0 + 30;
 /// Starts every call's lines in a stage log.
 constexpr char kCallMarker[] = "== msact-experiment: ";
 
@@ -365,7 +370,9 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
     policy = std::make_unique<ChildProcess>(ServeCommand(protocol_, stage, context_),
                                             LogPath(protocol_, stage, "_serve"));
   }
-  ChildProcess main(StageCommand(protocol_, stage, context_, resume), log);
+  ChildProcess main(
+      StageCommand(protocol_, stage, context_, resume), log,
+      stage.kind == StageKind::kTraining ? kTrainingStopTimeoutMs : kDefaultStopTimeoutMs);
   last_print_s_ = NowS();
   double recorded_s = NowS();
   while (main.Running()) {

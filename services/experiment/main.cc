@@ -118,6 +118,6 @@ int main(int argc, char** argv) {
     const bool finished = runner.Run([] { return msact::ShutdownRequested(); });
     WriteReport(protocol);
     std::printf("%s/report.md\n", protocol.output_dir.c_str());
-    return finished ? 0 : 3;
+    return static_cast<int>(finished ? msact::kExitOk : msact::kExitStopped);
   });
 }

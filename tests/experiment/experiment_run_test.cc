@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <thread>
 
 #include "tests/common/test_support.h"
@@ -150,9 +151,19 @@ TEST_F(ExperimentRunTest, KilledAndResumedRunEndsAsAnUninterruptedOneAndChangesA
                  resumed / "out/eval/transfer_cube/msact/clean/episodes/episode_1000.json");
   EXPECT_FALSE(fs::exists(resumed / "out/eval/transfer_cube/msact/clean/summary.json"));
   ASSERT_EQ(Run(resumed), 0) << Read(resumed / "run2.log");
-  EXPECT_NE(Read(resumed / "run1.log").find("msact (resuming from step_00000020)"),
-            std::string::npos)
-      << Read(resumed / "run1.log");
+  // The training outlived its runner by one step (PR_SET_PDEATHSIG's SIGTERM) and kept that
+  // step as a checkpoint, from which the next run resumed.
+  std::smatch resumed_from;
+  const std::string run1 = Read(resumed / "run1.log");
+  ASSERT_TRUE(
+      std::regex_search(run1, resumed_from, std::regex(R"(msact \(resuming from step_(\d+)\))")))
+      << run1;
+  const int stopped_at = std::stoi(resumed_from[1].str());
+  EXPECT_GE(stopped_at, 20);
+  EXPECT_LT(stopped_at, 60);
+  EXPECT_NE(Read(resumed / "out/logs/train_transfer_cube_msact.log")
+                .find("stopped at step " + std::to_string(stopped_at) + " of 60"),
+            std::string::npos);
   EXPECT_NE(Read(resumed / "run2.log").find("eval transfer_cube/msact/clean (continuing)"),
             std::string::npos)
       << Read(resumed / "run2.log");

@@ -159,6 +159,14 @@ void SaveCheckpoint(const std::string& dir, MsactModel& model, const NormStats& 
     s["step"] = state->step;
     s["seed"] = state->seed;
     s["run"] = state->run_json.empty() ? json::object() : json::parse(state->run_json);
+    if (state->pending_log_steps > 0) {
+      const LossValues& sum = state->pending_log_sum;
+      s["pending_log"] = {{"steps", state->pending_log_steps},
+                          {"total", sum.total},
+                          {"reconstruction", sum.reconstruction},
+                          {"kl", sum.kl},
+                          {"attention", sum.attention}};
+    }
     WriteTextFile(partial / kTrainingStateFile, s.dump(2));
   }
   fs::remove_all(final_dir, ec);
@@ -211,6 +219,13 @@ TrainingState LoadTrainingState(const std::string& dir, torch::optim::Optimizer*
     state.step = s.at("step").get<int64_t>();
     state.seed = s.at("seed").get<uint64_t>();
     state.run_json = s.at("run").dump();
+    if (s.contains("pending_log")) {  // absent: written on a --log-interval row
+      const json& pending = s.at("pending_log");
+      state.pending_log_steps = pending.at("steps").get<int64_t>();
+      state.pending_log_sum = {
+          pending.at("total").get<double>(), pending.at("reconstruction").get<double>(),
+          pending.at("kl").get<double>(), pending.at("attention").get<double>()};
+    }
   } catch (const json::exception& e) {
     throw CheckpointError(dir + "/" + kTrainingStateFile + " is malformed: " + e.what());
   }

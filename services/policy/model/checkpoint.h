@@ -53,6 +53,11 @@ struct TrainingState {
   int64_t step = 0;  ///< optimisation steps completed
   uint64_t seed = 0;
   std::string run_json;  ///< the training run's settings, for the record
+  /// The metrics row being gathered (steps since the last --log-interval row): the sum of their
+  /// losses and their number, so that a run resumed between rows writes the rows an
+  /// uninterrupted one writes.
+  LossValues pending_log_sum;
+  int64_t pending_log_steps = 0;
 };
 
 /// A checkpoint directory holds:

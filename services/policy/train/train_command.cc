@@ -7,9 +7,11 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "services/common/exit_codes.h"
 #include "services/common/flag_vocabulary.h"
 #include "services/common/image_size.h"
 #include "services/common/logging.h"
+#include "services/common/shutdown.h"
 
 namespace msact::policy {
 namespace {
@@ -126,10 +128,13 @@ TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
 
 int RunTrainCommand(const TrainFlags& flags) {
   SetupLogging("msact-policy-train", flags.log_level);
-  const TrainSummary summary = Train(ResolveTrainConfig(flags));
+  // Ctrl-C, or SIGTERM from a runner or a session that ends, loses none of the steps done.
+  InstallShutdownHandlers();
+  const TrainSummary summary = Train(ResolveTrainConfig(flags), ShutdownRequested);
+  if (summary.stopped) return kExitStopped;
   spdlog::info("final train loss {:.4f}, validation {:.4f}", summary.final_train_loss,
                summary.final_validation_loss);
-  return 0;
+  return kExitOk;
 }
 
 }  // namespace msact::policy

@@ -34,8 +34,9 @@ CLI::App* AddTrainCommand(CLI::App& app, TrainFlags* flags);
 /// The TrainConfig the flags ask for: the --model-config file (else the defaults), then every
 /// model setting given as a flag. @throws PolicyConfigError.
 TrainConfig ResolveTrainConfig(const TrainFlags& flags);
-/// Runs Train on ResolveTrainConfig(flags), returns the exit code (0 on success). Configuration
-/// errors throw PolicyConfigError; data/checkpoint errors their own exceptions.
+/// Runs Train on ResolveTrainConfig(flags), returns the exit code: kExitOk, or kExitStopped when
+/// SIGINT/SIGTERM ended it after a step, with a checkpoint of that step to --resume from.
+/// Configuration errors throw PolicyConfigError; data/checkpoint errors their own exceptions.
 int RunTrainCommand(const TrainFlags& flags);
 
 }  // namespace msact::policy

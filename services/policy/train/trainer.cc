@@ -76,6 +76,7 @@ struct TrainingRun {
   int64_t start_step = 0;
   uint64_t seed = 0;
   std::optional<NormStats> resumed_stats;  ///< the resumed checkpoint's; unset for a new run
+  TrainingState resumed_state;             ///< the resumed checkpoint's; step 0 for a new run
 };
 
 TrainingRun SetUpRun(const TrainConfig& config, const torch::Device& device) {
@@ -127,16 +128,16 @@ TrainingRun SetUpRun(const TrainConfig& config, const torch::Device& device) {
                     config.weight_decay);
   run.seed = config.seed;
   if (resumed) {
-    const TrainingState state = LoadTrainingState(config.resume_from, run.optimizer.get());
-    run.start_step = state.step;
-    run.seed = state.seed;
+    run.resumed_state = LoadTrainingState(config.resume_from, run.optimizer.get());
+    run.start_step = run.resumed_state.step;
+    run.seed = run.resumed_state.seed;
   }
   return run;
 }
 
 }  // namespace
 
-TrainSummary Train(const TrainConfig& config) {
+TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop) {
   if (config.steps < 1 || config.batch_size < 1 || config.threads < 1 ||
       config.checkpoint_interval < 1 || config.validation_interval < 1 || config.log_interval < 1) {
     throw PolicyConfigError("train: steps, batch, threads and intervals must be positive");
@@ -180,9 +181,15 @@ TrainSummary Train(const TrainConfig& config) {
   }
 
   TrainingLog log(out_dir, /*append=*/run.resumed_stats.has_value());
+  log.RestorePending(run.resumed_state.pending_log_sum, run.resumed_state.pending_log_steps);
 
-  TrainingState state{start_step, seed, RunJson(config)};
+  TrainingState state;
+  state.step = start_step;
+  state.seed = seed;
+  state.run_json = RunJson(config);
   auto save = [&](const fs::path& dir) {
+    state.pending_log_sum = log.pending_sum();
+    state.pending_log_steps = log.pending_steps();
     SaveCheckpoint(dir.string(), model, dataset.norm_stats(), run.optimizer.get(), &state);
   };
 
@@ -231,18 +238,30 @@ TrainSummary Train(const TrainConfig& config) {
       log.Plot();
     }
     progress.Update(done - start_step, suffix);
+    if (done != config.steps && StopRequested(should_stop)) {
+      summary.stopped = true;
+      break;
+    }
   }
   progress.Finish(suffix);
   summary.steps_done = state.step;
-  summary.steps_per_s =
-      static_cast<double>(config.steps - start_step) / std::max(elapsed_s(), 1e-9);
+  summary.steps_per_s = static_cast<double>(state.step - start_step) / std::max(elapsed_s(), 1e-9);
   summary.data_wait_fraction = wait_s / std::max(elapsed_s(), 1e-9);
   summary.peak_resident_mb = PeakResidentMemoryMb();
-  summary.final_checkpoint = (out_dir / "final").string();
-  save(summary.final_checkpoint);
-  log.Plot();
-  spdlog::info("done: {} steps, checkpoint {}, metrics {}, curve {}", summary.steps_done,
-               summary.final_checkpoint, log.csv_path().string(), log.png_path().string());
+  if (summary.stopped) {
+    summary.final_checkpoint = (out_dir / "checkpoints" / CheckpointDirName(state.step)).string();
+    if (state.step % config.checkpoint_interval != 0) save(summary.final_checkpoint);
+    log.Plot();
+    spdlog::warn("stopped at step {} of {}: checkpoint {}; continue with --resume {}",
+                 summary.steps_done, config.steps, summary.final_checkpoint,
+                 summary.final_checkpoint);
+  } else {
+    summary.final_checkpoint = (out_dir / "final").string();
+    save(summary.final_checkpoint);
+    log.Plot();
+    spdlog::info("done: {} steps, checkpoint {}, metrics {}, curve {}", summary.steps_done,
+                 summary.final_checkpoint, log.csv_path().string(), log.png_path().string());
+  }
   spdlog::info(
       "{:.3f} steps/s ({}), {:.1f}% of the time waiting for batches, peak resident "
       "memory {:.0f} MiB",

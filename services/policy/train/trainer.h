@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <string>
 
+#include "services/common/stop_predicate.h"
 #include "services/policy/model/model_config.h"
 #include "services/policy/model/precision.h"
 
@@ -49,7 +50,9 @@ struct TrainSummary {
   int64_t steps_done = 0;
   double final_train_loss = 0;        ///< mean total loss of the last log interval
   double final_validation_loss = -1;  ///< total (L_rec + L_att, z = 0) of the last validation
+  /// final/, or when `stopped` checkpoints/step_<steps_done>, a training checkpoint to resume.
   std::string final_checkpoint;
+  bool stopped = false;           ///< should_stop ended the run before config.steps
   double steps_per_s = 0;         ///< optimisation steps per second of this call's steps
   double data_wait_fraction = 0;  ///< share of step time spent waiting for a batch
   double peak_resident_mb = 0;    ///< [MiB] the process's peak resident memory (VmHWM)
@@ -65,8 +68,11 @@ struct TrainSummary {
 /// Validation runs in eval mode with z = 0 (the inference condition), on fixed batches of the
 /// validation episodes. Randomness of step s (batch sampling, dropout, CVAE noise) is derived
 /// from (seed, s), so a resumed run repeats an uninterrupted one step for step.
+/// `should_stop` is asked after every step but the last: true ends the run there, keeping the
+/// steps done as checkpoints/step_<N> (with the metrics row being gathered), from which
+/// resume_from continues exactly as if never stopped; no final/ is written.
 /// Blocks the calling thread; starts loader threads for the duration of the call.
 /// @throws PolicyConfigError, DatasetError, CheckpointError, EpisodeFormatError.
-TrainSummary Train(const TrainConfig& config);
+TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop = {});
 
 }  // namespace msact::policy

@@ -23,6 +23,11 @@ void TrainingLog::AddStep(const LossValues& losses) {
   ++steps_;
 }
 
+void TrainingLog::RestorePending(const LossValues& sum, int64_t steps) {
+  sum_ = sum;
+  steps_ = steps;
+}
+
 LossValues TrainingLog::WriteTrainRow(int64_t step, double elapsed_s) {
   const double n = static_cast<double>(std::max<int64_t>(steps_, 1));
   const LossValues mean = sum_ / n;

@@ -22,6 +22,11 @@ class TrainingLog {
 
   /// Adds one training step's losses to the row being gathered.
   void AddStep(const LossValues& losses);
+  /// The row being gathered: the sum of its steps' losses and their number (0 right after a
+  /// row), for a checkpoint; RestorePending gives a resumed run the row its checkpoint held.
+  const LossValues& pending_sum() const { return sum_; }
+  int64_t pending_steps() const { return steps_; }
+  void RestorePending(const LossValues& sum, int64_t steps);
   /// Writes the train row of the steps added since the last one; returns their mean.
   LossValues WriteTrainRow(int64_t step, double elapsed_s);
   void WriteValidationRow(int64_t step, const LossValues& losses, double elapsed_s);

@@ -126,7 +126,12 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   MsactModel model(config_);
   auto optimizer = MakeOptimizer(model, kRates, 1e-4);
   RunSteps(model, *optimizer, episodes, config_, 0, 3);
-  TrainingState state{3, 42, R"({"note": "test"})"};
+  TrainingState state;
+  state.step = 3;
+  state.seed = 42;
+  state.run_json = R"({"note": "test"})";
+  state.pending_log_sum = {1.0 / 3.0, 0.1, 2e-17, 7.0};  // not exact in decimal
+  state.pending_log_steps = 2;
   SaveCheckpoint(Path("ckpt"), model, stats_, optimizer.get(), &state);
   const std::vector<double> uninterrupted = RunSteps(model, *optimizer, episodes, config_, 3, 6);
 
@@ -135,6 +140,12 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   const TrainingState loaded = LoadTrainingState(Path("ckpt"), resumed_optimizer.get());
   EXPECT_EQ(loaded.step, 3);
   EXPECT_EQ(loaded.seed, 42u);
+  // The half-gathered metrics row comes back bit for bit.
+  EXPECT_EQ(loaded.pending_log_steps, 2);
+  EXPECT_EQ(loaded.pending_log_sum.total, 1.0 / 3.0);
+  EXPECT_EQ(loaded.pending_log_sum.reconstruction, 0.1);
+  EXPECT_EQ(loaded.pending_log_sum.kl, 2e-17);
+  EXPECT_EQ(loaded.pending_log_sum.attention, 7.0);
   const std::vector<double> continued =
       RunSteps(resumed.model, *resumed_optimizer, episodes, config_, 3, 6);
   ASSERT_EQ(continued.size(), uninterrupted.size());

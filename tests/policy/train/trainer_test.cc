@@ -54,6 +54,34 @@ TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   EXPECT_EQ(TrainRows("again"), a);
 }
 
+// A run stopped between two metrics rows keeps its steps and its half-gathered row in a
+// checkpoint of that step; continued from it, it ends as an uninterrupted run.
+TEST_F(TrainerTest, AStoppedRunKeepsItsStepsAndContinuesAsIfNeverStopped) {
+  auto run = [&](const std::string& out) {
+    TrainConfig c = SmallRun(out);
+    c.log_interval = 4;  // rows at steps 4 and 6: the stop at 5 falls inside the second
+    return c;
+  };
+  Train(run("uninterrupted"));
+  int steps_seen = 0;
+  const TrainSummary stopped = Train(run("stopped"), [&] { return ++steps_seen == 5; });
+  EXPECT_TRUE(stopped.stopped);
+  EXPECT_EQ(stopped.steps_done, 5);
+  const fs::path checkpoint = root_ / "stopped" / "checkpoints" / "step_00000005";
+  EXPECT_EQ(stopped.final_checkpoint, checkpoint.string());
+  EXPECT_TRUE(fs::exists(checkpoint / "training_state.json"));
+  EXPECT_FALSE(fs::exists(root_ / "stopped" / "final"));
+  EXPECT_EQ(TrainRows("stopped").size(), 1u);
+
+  TrainConfig resume = run("stopped");
+  resume.resume_from = checkpoint.string();
+  const TrainSummary resumed = Train(resume, [] { return true; });  // 6 is the last: no stop
+  EXPECT_FALSE(resumed.stopped);
+  EXPECT_EQ(resumed.steps_done, 6);
+  EXPECT_TRUE(fs::exists(root_ / "stopped" / "final" / "config.json"));
+  EXPECT_EQ(TrainRows("stopped"), TrainRows("uninterrupted"));
+}
+
 // bf16 autocast trains the same model: finite losses, checkpoints in float32.
 TEST_F(TrainerTest, TrainsUnderBfloat16Autocast) {
   TrainConfig c = SmallRun("bf16");
