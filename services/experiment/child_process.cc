@@ -37,6 +37,9 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::stri
     // Only async-signal-safe calls from here to exec.
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (getppid() != parent) _exit(127);  // the runner died before the line above
+    // A process group of its own: the terminal's Ctrl-C or hang-up reaches the runner only, and
+    // the child gets exactly one SIGTERM (Stop's, or the one it dies with).
+    setpgid(0, 0);
     const int null_in = open("/dev/null", O_RDONLY);
     if (null_in >= 0) dup2(null_in, STDIN_FILENO);
     dup2(log, STDOUT_FILENO);

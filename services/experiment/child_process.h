@@ -8,10 +8,12 @@ namespace msact::experiment {
 /// [ms] how long Stop waits after SIGTERM before SIGKILL, unless a child is given another.
 constexpr int kDefaultStopTimeoutMs = 10'000;
 
-/// A program the experiment runs, with stdout and stderr appended to a log file. The child dies
-/// with this process (PR_SET_PDEATHSIG), so a runner killed with SIGKILL leaves no training or
-/// policy behind to collide with the next run. Terminates the child (SIGTERM, then SIGKILL after
-/// `stop_timeout_ms`) when destroyed while it runs. Not thread-safe.
+/// A program the experiment runs, with stdout and stderr appended to a log file, in a process
+/// group of its own (signals from the terminal reach the runner only). The child gets SIGTERM
+/// when this process dies (PR_SET_PDEATHSIG), so a runner killed with SIGKILL leaves nothing
+/// running for long: a training ends its step and checkpoints it, holding the runner's inherited
+/// `.lock` until it exits. Terminates the child (SIGTERM, then SIGKILL after `stop_timeout_ms`)
+/// when destroyed while it runs. Not thread-safe.
 class ChildProcess {
  public:
   /// Starts argv[0] (a path) with the given arguments. @throws std::runtime_error when it cannot

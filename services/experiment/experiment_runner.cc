@@ -18,6 +18,7 @@
 
 #include "services/common/build_info.h"
 #include "services/common/episode_files.h"
+#include "services/common/exit_codes.h"
 #include "services/common/progress.h"
 #include "services/experiment/child_process.h"
 #include "services/stack/log_tail.h"
@@ -322,6 +323,12 @@ bool ExperimentRunner::Run(const std::function<bool()>& stop_requested) {
     const Stage& stage = stages_[stage_index_];
     const json record = ReadRecord(stage);
     if (!record.is_null() && record.value("complete", false)) continue;
+    if (stop_requested()) {
+      std::fprintf(progress_,
+                   "experiment %s: stopped before %s; run the same command to continue\n",
+                   protocol_.name.c_str(), stage.id.c_str());
+      return false;
+    }
     if (!RunStage(stage, stop_requested)) return false;
   }
   std::fprintf(progress_, "experiment %s: all %zu stages complete in %s\n", protocol_.name.c_str(),
@@ -375,6 +382,7 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       stage.kind == StageKind::kTraining ? kTrainingStopTimeoutMs : kDefaultStopTimeoutMs);
   last_print_s_ = NowS();
   double recorded_s = NowS();
+  bool stopping = false;
   while (main.Running()) {
     // A runner killed outright (SIGKILL, a session that ends) keeps the stage's wall time up to
     // its last write, not only that of the runs that ended or were stopped.
@@ -384,14 +392,13 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       WriteJsonAtomically(dir / kRecordFile, record);
     }
     if (stop_requested()) {
+      // The child ends what it is doing (a training its step, which it checkpoints); a stage it
+      // completed meanwhile counts below.
+      std::fprintf(progress_, "experiment %s: stopping %s\n", protocol_.name.c_str(),
+                   stage.id.c_str());
+      stopping = true;
       main.Stop();
-      if (policy) policy->Stop();
-      record["wall_s"] = wall_before + (NowS() - started_s);
-      WriteJsonAtomically(dir / kRecordFile, record);
-      std::fprintf(progress_,
-                   "experiment %s: stopped during %s; run the same command to continue\n",
-                   protocol_.name.c_str(), stage.id.c_str());
-      return false;
+      break;
     }
     if (policy && !policy->Running()) {
       main.Stop();
@@ -419,8 +426,15 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       complete = complete && fs::exists(dir / "summary.json");
       break;
   }
+  if (!complete) WriteJsonAtomically(dir / kRecordFile, record);
+  // A training stopped by a signal from elsewhere also kept its steps: not a failure either.
+  if (!complete &&
+      (stopping || (stage.kind == StageKind::kTraining && code == msact::kExitStopped))) {
+    std::fprintf(progress_, "experiment %s: stopped during %s; run the same command to continue\n",
+                 protocol_.name.c_str(), stage.id.c_str());
+    return false;
+  }
   if (!complete) {
-    WriteJsonAtomically(dir / kRecordFile, record);
     throw std::runtime_error(stage.id + " failed (exit code " + std::to_string(code) +
                              "); its log " + log + " ends:" + LogTail(log));
   }

@@ -32,6 +32,20 @@ class ExperimentRunnerTest : public testing::ProtocolFixture {
     fs::create_directories(run / "checkpoints" / name);
     if (finished) std::ofstream(run / "checkpoints" / name / "training_state.json") << "{}";
   }
+  // A stand-in msact-policy in dir_/bin: `--version` prints a build; any other command finds
+  // its --output directory ($out), marks it started and runs `body` (shell).
+  std::string FakePolicy(const std::string& body) const {
+    const fs::path bin = dir_.path() / "bin";
+    fs::create_directories(bin);
+    std::ofstream(bin / "msact-policy")
+        << "#!/bin/sh\n"
+           "[ \"$1\" = --version ] && { echo fake; exit 0; }\n"
+           "while [ $# -gt 0 ]; do [ \"$1\" = --output ] && out=$2; shift; done\n"
+           "mkdir -p \"$out\" && touch \"$out/started\"\n"
+        << body << "\n";
+    fs::permissions(bin / "msact-policy", fs::perms::owner_all, fs::perm_options::add);
+    return bin.string();
+  }
   Protocol protocol_;
 };
 
@@ -85,6 +99,31 @@ TEST_F(ExperimentRunnerTest, OutputsNoRecordVouchesForAreNeverTakenAsResults) {
   AdoptStage(protocol_, "demos transfer_cube", false);
   EXPECT_EQ(Status(ReadStatus(protocol_), "demos transfer_cube").state,
             StageStatus::State::kStarted);
+}
+
+// A training that exits kExitStopped was stopped with its steps kept, by whoever signalled it:
+// the runner stops too, without calling the stage failed.
+TEST_F(ExperimentRunnerTest, ATrainingThatWasStoppedStopsTheRunWithoutFailingIt) {
+  AdoptStage(protocol_, "demos transfer_cube", /*complete=*/true);
+  ExperimentRunner runner(protocol_, {FakePolicy("exit 3"), "udpm://239.255.76.67:7690"});
+  EXPECT_FALSE(runner.Run([] { return false; }));
+  EXPECT_EQ(Status(ReadStatus(protocol_), "train transfer_cube/act").state,
+            StageStatus::State::kStarted);
+}
+
+// Asked to stop, the runner lets the training end its step; one that ended its last step
+// meanwhile (final/ written, exit 0) is complete, and no later stage starts.
+TEST_F(ExperimentRunnerTest, AStageThatCompletesWhileStoppingCountsAsComplete) {
+  AdoptStage(protocol_, "demos transfer_cube", /*complete=*/true);
+  const std::string bin = FakePolicy(
+      "trap 'mkdir -p \"$out/final\" && echo {} > \"$out/final/config.json\"; exit 0' TERM\n"
+      "while :; do sleep 0.05; done");
+  const fs::path train_dir = Status(ReadStatus(protocol_), "train transfer_cube/act").stage.dir;
+  ExperimentRunner runner(protocol_, {bin, "udpm://239.255.76.67:7690"});
+  EXPECT_FALSE(runner.Run([&] { return fs::exists(train_dir / "started"); }));
+  const std::vector<StageStatus> all = ReadStatus(protocol_);
+  EXPECT_EQ(Status(all, "train transfer_cube/act").state, StageStatus::State::kComplete);
+  EXPECT_EQ(Status(all, "eval transfer_cube/act/clean").state, StageStatus::State::kPending);
 }
 
 }  // namespace

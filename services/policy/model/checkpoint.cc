@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -222,9 +223,13 @@ TrainingState LoadTrainingState(const std::string& dir, torch::optim::Optimizer*
     if (s.contains("pending_log")) {  // absent: written on a --log-interval row
       const json& pending = s.at("pending_log");
       state.pending_log_steps = pending.at("steps").get<int64_t>();
-      state.pending_log_sum = {
-          pending.at("total").get<double>(), pending.at("reconstruction").get<double>(),
-          pending.at("kl").get<double>(), pending.at("attention").get<double>()};
+      // JSON has no NaN or infinity: a diverged loss was written as null.
+      auto value = [&](const char* key) {
+        const json& v = pending.at(key);
+        return v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>();
+      };
+      state.pending_log_sum = {value("total"), value("reconstruction"), value("kl"),
+                               value("attention")};
     }
   } catch (const json::exception& e) {
     throw CheckpointError(dir + "/" + kTrainingStateFile + " is malformed: " + e.what());

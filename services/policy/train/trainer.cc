@@ -180,7 +180,7 @@ TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop) 
     spdlog::warn("no validation episodes (a single episode): validation is skipped");
   }
 
-  TrainingLog log(out_dir, /*append=*/run.resumed_stats.has_value());
+  TrainingLog log(out_dir, run.resumed_stats ? std::optional<int64_t>(start_step) : std::nullopt);
   log.RestorePending(run.resumed_state.pending_log_sum, run.resumed_state.pending_log_steps);
 
   TrainingState state;
@@ -203,7 +203,9 @@ TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop) 
   };
   double wait_s = 0;  // waiting for the prefetcher, over this call's steps
   char suffix[200] = "";
-  for (int64_t step = start_step; step < config.steps; ++step) {
+  // A stop asked for while the episodes loaded (minutes at the paper's size) ends the run here.
+  summary.stopped = start_step < config.steps && StopRequested(should_stop);
+  for (int64_t step = start_step; step < config.steps && !summary.stopped; ++step) {
     const auto wait_start = std::chrono::steady_clock::now();
     TrainingBatch cpu_batch = prefetcher.Next();
     wait_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_start).count();
@@ -248,7 +250,12 @@ TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop) 
   summary.steps_per_s = static_cast<double>(state.step - start_step) / std::max(elapsed_s(), 1e-9);
   summary.data_wait_fraction = wait_s / std::max(elapsed_s(), 1e-9);
   summary.peak_resident_mb = PeakResidentMemoryMb();
-  if (summary.stopped) {
+  if (summary.stopped && state.step == start_step) {
+    summary.final_checkpoint = config.resume_from;
+    spdlog::warn("stopped before the first step{}",
+                 config.resume_from.empty() ? std::string()
+                                            : "; continue with --resume " + config.resume_from);
+  } else if (summary.stopped) {
     summary.final_checkpoint = (out_dir / "checkpoints" / CheckpointDirName(state.step)).string();
     if (state.step % config.checkpoint_interval != 0) save(summary.final_checkpoint);
     log.Plot();

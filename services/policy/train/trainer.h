@@ -50,7 +50,8 @@ struct TrainSummary {
   int64_t steps_done = 0;
   double final_train_loss = 0;        ///< mean total loss of the last log interval
   double final_validation_loss = -1;  ///< total (L_rec + L_att, z = 0) of the last validation
-  /// final/, or when `stopped` checkpoints/step_<steps_done>, a training checkpoint to resume.
+  /// final/, or when `stopped` checkpoints/step_<steps_done>, a training checkpoint to resume
+  /// (resume_from, possibly empty, when it stopped before its first step).
   std::string final_checkpoint;
   bool stopped = false;           ///< should_stop ended the run before config.steps
   double steps_per_s = 0;         ///< optimisation steps per second of this call's steps
@@ -68,9 +69,10 @@ struct TrainSummary {
 /// Validation runs in eval mode with z = 0 (the inference condition), on fixed batches of the
 /// validation episodes. Randomness of step s (batch sampling, dropout, CVAE noise) is derived
 /// from (seed, s), so a resumed run repeats an uninterrupted one step for step.
-/// `should_stop` is asked after every step but the last: true ends the run there, keeping the
-/// steps done as checkpoints/step_<N> (with the metrics row being gathered), from which
-/// resume_from continues exactly as if never stopped; no final/ is written.
+/// `should_stop` is asked before the first step and after every step but the last: true ends
+/// the run there, keeping the steps done as checkpoints/step_<N> (with the metrics row being
+/// gathered), from which resume_from continues exactly as if never stopped; no final/ is
+/// written.
 /// Blocks the calling thread; starts loader threads for the duration of the call.
 /// @throws PolicyConfigError, DatasetError, CheckpointError, EpisodeFormatError.
 TrainSummary Train(const TrainConfig& config, const StopPredicate& should_stop = {});

@@ -1,5 +1,6 @@
 #include "services/policy/train/training_log.h"
 
+#include <cstdlib>
 #include <sstream>
 
 #include "services/common/line_plot.h"
@@ -11,9 +12,23 @@ constexpr char kMetricsHeader[] = "step,split,total,reconstruction,kl,attention,
 
 }  // namespace
 
-TrainingLog::TrainingLog(const std::filesystem::path& out_dir, bool append)
+TrainingLog::TrainingLog(const std::filesystem::path& out_dir,
+                         std::optional<int64_t> resumed_at_step)
     : csv_path_(out_dir / "metrics.csv"), png_path_(out_dir / "loss_curve.png") {
-  const bool keep = append && std::filesystem::exists(csv_path_);
+  const bool keep = resumed_at_step && std::filesystem::exists(csv_path_);
+  if (keep) {
+    std::ifstream in(csv_path_);
+    std::string kept, line;
+    while (std::getline(in, line)) {
+      // The header and every row of a step at or before the resumed one.
+      if (kept.empty() || std::strtoll(line.c_str(), nullptr, 10) <= *resumed_at_step) {
+        kept += line + '\n';
+      }
+    }
+    const std::filesystem::path partial = csv_path_.string() + ".partial";
+    std::ofstream(partial, std::ios::trunc) << kept;
+    std::filesystem::rename(partial, csv_path_);
+  }
   csv_.open(csv_path_, keep ? std::ios::app : std::ios::trunc);
   if (!keep) csv_ << kMetricsHeader << '\n' << std::flush;
 }

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include "services/policy/model/train_step.h"
@@ -16,9 +17,10 @@ namespace msact::policy {
 /// flushed as they are written: a killed run keeps what it logged.
 class TrainingLog {
  public:
-  /// With `append` (a resumed run whose CSV exists) rows are added to the CSV; otherwise it is
-  /// started afresh with its header.
-  TrainingLog(const std::filesystem::path& out_dir, bool append);
+  /// A run resumed at step `resumed_at_step` keeps the CSV's rows up to that step and adds to
+  /// them; the rows after it, which a run killed after its checkpoint wrote, are dropped (the
+  /// resumed run writes them again). A new run (nullopt, or no CSV yet) starts the CSV afresh.
+  TrainingLog(const std::filesystem::path& out_dir, std::optional<int64_t> resumed_at_step);
 
   /// Adds one training step's losses to the row being gathered.
   void AddStep(const LossValues& losses);

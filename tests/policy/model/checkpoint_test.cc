@@ -1,7 +1,9 @@
 #include "services/policy/model/checkpoint.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -130,7 +132,8 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   state.step = 3;
   state.seed = 42;
   state.run_json = R"({"note": "test"})";
-  state.pending_log_sum = {1.0 / 3.0, 0.1, 2e-17, 7.0};  // not exact in decimal
+  // Not exact in decimal, and a diverged loss, which JSON has no number for.
+  state.pending_log_sum = {1.0 / 3.0, 0.1, 2e-17, std::numeric_limits<double>::quiet_NaN()};
   state.pending_log_steps = 2;
   SaveCheckpoint(Path("ckpt"), model, stats_, optimizer.get(), &state);
   const std::vector<double> uninterrupted = RunSteps(model, *optimizer, episodes, config_, 3, 6);
@@ -145,7 +148,7 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   EXPECT_EQ(loaded.pending_log_sum.total, 1.0 / 3.0);
   EXPECT_EQ(loaded.pending_log_sum.reconstruction, 0.1);
   EXPECT_EQ(loaded.pending_log_sum.kl, 2e-17);
-  EXPECT_EQ(loaded.pending_log_sum.attention, 7.0);
+  EXPECT_TRUE(std::isnan(loaded.pending_log_sum.attention));
   const std::vector<double> continued =
       RunSteps(resumed.model, *resumed_optimizer, episodes, config_, 3, 6);
   ASSERT_EQ(continued.size(), uninterrupted.size());

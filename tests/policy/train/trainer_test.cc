@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 
+#include "services/common/checkpoint_dir.h"
 #include "services/common/episode_io.h"
 #include "services/policy/model/checkpoint.h"
 #include "services/policy/model/synthetic_scene.h"
@@ -54,32 +55,42 @@ TEST_F(TrainerTest, TrainsCheckpointsAndResumesOnTheSameTrajectory) {
   EXPECT_EQ(TrainRows("again"), a);
 }
 
-// A run stopped between two metrics rows keeps its steps and its half-gathered row in a
-// checkpoint of that step; continued from it, it ends as an uninterrupted run.
+// A run stopped after a step keeps its steps and the metrics row it was gathering in a
+// checkpoint of that step (at 5 inside the second row; at 3 on an interval checkpoint);
+// continued from it, it ends as an uninterrupted run.
 TEST_F(TrainerTest, AStoppedRunKeepsItsStepsAndContinuesAsIfNeverStopped) {
   auto run = [&](const std::string& out) {
     TrainConfig c = SmallRun(out);
-    c.log_interval = 4;  // rows at steps 4 and 6: the stop at 5 falls inside the second
+    c.log_interval = 4;  // rows at steps 4 and 6
     return c;
   };
   Train(run("uninterrupted"));
-  int steps_seen = 0;
-  const TrainSummary stopped = Train(run("stopped"), [&] { return ++steps_seen == 5; });
-  EXPECT_TRUE(stopped.stopped);
-  EXPECT_EQ(stopped.steps_done, 5);
-  const fs::path checkpoint = root_ / "stopped" / "checkpoints" / "step_00000005";
-  EXPECT_EQ(stopped.final_checkpoint, checkpoint.string());
-  EXPECT_TRUE(fs::exists(checkpoint / "training_state.json"));
-  EXPECT_FALSE(fs::exists(root_ / "stopped" / "final"));
-  EXPECT_EQ(TrainRows("stopped").size(), 1u);
+  for (const int stop_after : {5, 3}) {
+    const std::string out = "stopped_" + std::to_string(stop_after);
+    int steps_seen = -1;  // asked once before the first step too
+    const TrainSummary stopped = Train(run(out), [&] { return ++steps_seen == stop_after; });
+    EXPECT_TRUE(stopped.stopped);
+    EXPECT_EQ(stopped.steps_done, stop_after);
+    const fs::path checkpoint = root_ / out / "checkpoints" / CheckpointDirName(stop_after);
+    EXPECT_EQ(stopped.final_checkpoint, checkpoint.string());
+    EXPECT_TRUE(fs::exists(checkpoint / "training_state.json"));
+    EXPECT_FALSE(fs::exists(root_ / out / "final"));
 
-  TrainConfig resume = run("stopped");
-  resume.resume_from = checkpoint.string();
-  const TrainSummary resumed = Train(resume, [] { return true; });  // 6 is the last: no stop
-  EXPECT_FALSE(resumed.stopped);
-  EXPECT_EQ(resumed.steps_done, 6);
-  EXPECT_TRUE(fs::exists(root_ / "stopped" / "final" / "config.json"));
-  EXPECT_EQ(TrainRows("stopped"), TrainRows("uninterrupted"));
+    TrainConfig resume = run(out);
+    resume.resume_from = checkpoint.string();
+    const TrainSummary resumed = Train(resume, [] { return false; });
+    EXPECT_FALSE(resumed.stopped);
+    EXPECT_EQ(resumed.steps_done, 6);
+    EXPECT_TRUE(fs::exists(root_ / out / "final" / "config.json"));
+    EXPECT_EQ(TrainRows(out), TrainRows("uninterrupted")) << "stopped after " << stop_after;
+  }
+
+  // Asked before its first step (Ctrl-C while the episodes load): nothing to keep.
+  const TrainSummary unstarted = Train(run("unstarted"), [] { return true; });
+  EXPECT_TRUE(unstarted.stopped);
+  EXPECT_EQ(unstarted.steps_done, 0);
+  EXPECT_TRUE(fs::is_empty(root_ / "unstarted" / "checkpoints"));
+  EXPECT_FALSE(fs::exists(root_ / "unstarted" / "final"));
 }
 
 // bf16 autocast trains the same model: finite losses, checkpoints in float32.

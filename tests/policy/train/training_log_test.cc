@@ -18,10 +18,10 @@ std::vector<std::string> Lines(const std::filesystem::path& path) {
   return lines;
 }
 
-TEST(TrainingLogTest, TrainRowsAverageTheirStepsAndAResumedRunAppends) {
+TEST(TrainingLogTest, TrainRowsAverageTheirStepsAndAResumedRunAppendsAfterItsStep) {
   testing::ScopedTempDir dir("msact_training_log");
   {
-    TrainingLog dut(dir.path(), /*append=*/false);
+    TrainingLog dut(dir.path(), std::nullopt);
     dut.AddStep({1.0, 0.5, 0.25, 0.0});
     dut.AddStep({3.0, 1.5, 0.75, 2.0});
     const LossValues mean = dut.WriteTrainRow(2, 10.0);
@@ -36,7 +36,7 @@ TEST(TrainingLogTest, TrainRowsAverageTheirStepsAndAResumedRunAppends) {
                                       "2,train,2,1,0.5,1,10", "2,val,4,3,0.5,0.5,11",
                                       "3,train,6,6,0,0,12"}));
   {
-    TrainingLog resumed(dir.path(), /*append=*/true);
+    TrainingLog resumed(dir.path(), /*resumed_at_step=*/3);
     resumed.AddStep({1.0, 1.0, 0.0, 0.0});
     resumed.WriteTrainRow(4, 13.0);
     resumed.Plot();
@@ -46,7 +46,13 @@ TEST(TrainingLogTest, TrainRowsAverageTheirStepsAndAResumedRunAppends) {
   EXPECT_EQ(lines.back(), "4,train,1,1,0,0,13");
   EXPECT_GT(std::filesystem::file_size(dir.path() / "loss_curve.png"), 100u);
 
-  TrainingLog fresh(dir.path(), /*append=*/false);
+  // Resumed at an earlier checkpoint, the rows its killed successor wrote after it go.
+  { TrainingLog earlier(dir.path(), /*resumed_at_step=*/2); }
+  EXPECT_EQ(Lines(dir.path() / "metrics.csv"),
+            (std::vector<std::string>{"step,split,total,reconstruction,kl,attention,elapsed_s",
+                                      "2,train,2,1,0.5,1,10", "2,val,4,3,0.5,0.5,11"}));
+
+  TrainingLog fresh(dir.path(), std::nullopt);
   EXPECT_EQ(Lines(dir.path() / "metrics.csv").size(), 1u) << "a new run starts a new CSV";
 }
 
