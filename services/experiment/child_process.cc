@@ -34,11 +34,16 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::stri
     throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
   }
   if (pid_ == 0) {
-    // Only async-signal-safe calls from here to exec.
+    // Only async-signal-safe calls from here to exec. The runner's shutdown handler would
+    // swallow the death signal until exec.
+    struct sigaction default_action {};
+    default_action.sa_handler = SIG_DFL;
+    sigaction(SIGINT, &default_action, nullptr);
+    sigaction(SIGTERM, &default_action, nullptr);
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (getppid() != parent) _exit(127);  // the runner died before the line above
-    // A process group of its own: the terminal's Ctrl-C or hang-up reaches the runner only, and
-    // the child gets exactly one SIGTERM (Stop's, or the one it dies with).
+    // A process group of its own: the terminal's Ctrl-C, hang-up or Ctrl-Z reaches the runner
+    // only, and the child's SIGTERM comes from the runner (Stop's, or the one it dies with).
     setpgid(0, 0);
     const int null_in = open("/dev/null", O_RDONLY);
     if (null_in >= 0) dup2(null_in, STDIN_FILENO);

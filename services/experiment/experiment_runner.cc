@@ -401,6 +401,7 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       break;
     }
     if (policy && !policy->Running()) {
+      if (stop_requested()) continue;  // the stop, not a failure: the top of the loop takes it
       main.Stop();
       throw std::runtime_error(stage.id + ": the policy exited (code " +
                                std::to_string(policy->Wait()) + "); its log " +
@@ -427,9 +428,17 @@ bool ExperimentRunner::RunStage(const Stage& stage, const std::function<bool()>&
       break;
   }
   if (!complete) WriteJsonAtomically(dir / kRecordFile, record);
+  // A child that ended just before the runner saw the stop ended because of it.
+  stopping = stopping || stop_requested();
   // A training stopped by a signal from elsewhere also kept its steps: not a failure either.
   if (!complete &&
       (stopping || (stage.kind == StageKind::kTraining && code == msact::kExitStopped))) {
+    if (stage.kind == StageKind::kTraining && code != msact::kExitStopped) {
+      std::fprintf(progress_,
+                   "experiment %s: the stopped training exited with code %d, not after a "
+                   "checkpoint of its step: it resumes from its newest checkpoint; see %s\n",
+                   protocol_.name.c_str(), code, log.c_str());
+    }
     std::fprintf(progress_, "experiment %s: stopped during %s; run the same command to continue\n",
                  protocol_.name.c_str(), stage.id.c_str());
     return false;

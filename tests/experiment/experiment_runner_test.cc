@@ -32,8 +32,8 @@ class ExperimentRunnerTest : public testing::ProtocolFixture {
     fs::create_directories(run / "checkpoints" / name);
     if (finished) std::ofstream(run / "checkpoints" / name / "training_state.json") << "{}";
   }
-  // A stand-in msact-policy in dir_/bin: `--version` prints a build; any other command finds
-  // its --output directory ($out), marks it started and runs `body` (shell).
+  // A stand-in msact-policy in dir_/bin: `--version` prints a build; any other command makes
+  // its --output directory ($out) and runs `body` (shell).
   std::string FakePolicy(const std::string& body) const {
     const fs::path bin = dir_.path() / "bin";
     fs::create_directories(bin);
@@ -41,7 +41,7 @@ class ExperimentRunnerTest : public testing::ProtocolFixture {
         << "#!/bin/sh\n"
            "[ \"$1\" = --version ] && { echo fake; exit 0; }\n"
            "while [ $# -gt 0 ]; do [ \"$1\" = --output ] && out=$2; shift; done\n"
-           "mkdir -p \"$out\" && touch \"$out/started\"\n"
+           "mkdir -p \"$out\"\n"
         << body << "\n";
     fs::permissions(bin / "msact-policy", fs::perms::owner_all, fs::perm_options::add);
     return bin.string();
@@ -117,6 +117,7 @@ TEST_F(ExperimentRunnerTest, AStageThatCompletesWhileStoppingCountsAsComplete) {
   AdoptStage(protocol_, "demos transfer_cube", /*complete=*/true);
   const std::string bin = FakePolicy(
       "trap 'mkdir -p \"$out/final\" && echo {} > \"$out/final/config.json\"; exit 0' TERM\n"
+      "touch \"$out/started\"\n"
       "while :; do sleep 0.05; done");
   const fs::path train_dir = Status(ReadStatus(protocol_), "train transfer_cube/act").stage.dir;
   ExperimentRunner runner(protocol_, {bin, "udpm://239.255.76.67:7690"});

@@ -26,8 +26,11 @@ TrainingLog::TrainingLog(const std::filesystem::path& out_dir,
       }
     }
     const std::filesystem::path partial = csv_path_.string() + ".partial";
-    std::ofstream(partial, std::ios::trunc) << kept;
-    std::filesystem::rename(partial, csv_path_);
+    std::ofstream out(partial, std::ios::trunc);
+    out << kept;
+    out.close();
+    // A full disk keeps the CSV as it was, extra rows and all, rather than a truncated one.
+    if (out) std::filesystem::rename(partial, csv_path_);
   }
   csv_.open(csv_path_, keep ? std::ios::app : std::ios::trunc);
   if (!keep) csv_ << kMetricsHeader << '\n' << std::flush;

@@ -78,7 +78,9 @@ TEST_F(TrainerTest, AStoppedRunKeepsItsStepsAndContinuesAsIfNeverStopped) {
 
     TrainConfig resume = run(out);
     resume.resume_from = checkpoint.string();
-    const TrainSummary resumed = Train(resume, [] { return false; });
+    int asked = 0;
+    const TrainSummary resumed = Train(resume, [&] { return ++asked, false; });
+    EXPECT_EQ(asked, 6 - stop_after) << "before the first step and after each but the last";
     EXPECT_FALSE(resumed.stopped);
     EXPECT_EQ(resumed.steps_done, 6);
     EXPECT_TRUE(fs::exists(root_ / out / "final" / "config.json"));
