@@ -22,6 +22,10 @@ void InstallShutdownHandlers() {
   action.sa_flags = 0;  // no SA_RESTART: blocking calls return EINTR and loops notice the flag
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  // A closed terminal stops a run the same way, unless it was started to outlive it (nohup).
+  struct sigaction hangup {};
+  sigaction(SIGHUP, nullptr, &hangup);
+  if (hangup.sa_handler != SIG_IGN) sigaction(SIGHUP, &action, nullptr);
 }
 
 bool ShutdownRequested() { return g_shutdown_requested != 0; }

@@ -2,8 +2,9 @@
 
 namespace msact {
 
-/// Graceful shutdown on SIGINT/SIGTERM: the handler only sets a flag, which the service loops
-/// poll, so a service finishes its tick, parks hardware and flushes files before it exits.
+/// Graceful shutdown on SIGINT/SIGTERM, and on SIGHUP (its terminal closed) unless SIGHUP is
+/// ignored (started under nohup): the handler only sets a flag, which the service loops poll,
+/// so a service finishes its tick, parks hardware and flushes files before it exits.
 /// A second signal while shutting down restores the default action (so a third one kills).
 void InstallShutdownHandlers();
 bool ShutdownRequested();

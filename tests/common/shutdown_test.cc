@@ -36,6 +36,25 @@ TEST(ShutdownTest, SigintAndSigtermSetTheFlagInsteadOfKilling) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
+TEST(ShutdownTest, AHangupStopsTheSameWayUnlessItIsIgnoredAsUnderNohup) {
+  const int handled = InChild([] {
+    InstallShutdownHandlers();
+    raise(SIGHUP);
+    if (!ShutdownRequested()) _exit(3);
+  });
+  ASSERT_TRUE(WIFEXITED(handled)) << "killed by signal " << WTERMSIG(handled);
+  EXPECT_EQ(WEXITSTATUS(handled), 0);
+
+  const int ignored = InChild([] {
+    std::signal(SIGHUP, SIG_IGN);
+    InstallShutdownHandlers();
+    raise(SIGHUP);
+    if (ShutdownRequested()) _exit(3);  // nohup asked for the run to go on
+  });
+  ASSERT_TRUE(WIFEXITED(ignored)) << "killed by signal " << WTERMSIG(ignored);
+  EXPECT_EQ(WEXITSTATUS(ignored), 0);
+}
+
 TEST(ShutdownTest, ASignalWhileShuttingDownRestoresTheDefaultSoTheNextOneKills) {
   const int status = InChild([] {
     InstallShutdownHandlers();

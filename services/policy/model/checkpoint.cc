@@ -1,5 +1,6 @@
 #include "services/policy/model/checkpoint.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -21,6 +22,23 @@ constexpr char kOptimizerFile[] = "optimizer.pt";
 constexpr char kTrainingStateFile[] = "training_state.json";
 constexpr char kFormatName[] = "msact-policy-checkpoint";
 constexpr int kFormatVersion = 1;
+
+// JSON has no NaN or infinity, which a diverged loss is: those are written as "nan", "inf",
+// "-inf" (and null, as earlier checkpoints wrote them, reads back as NaN).
+json LossJson(double value) {
+  if (std::isfinite(value)) return value;
+  return std::isnan(value) ? "nan" : (value > 0 ? "inf" : "-inf");
+}
+
+double LossFromJson(const json& value) {
+  if (value.is_null()) return std::numeric_limits<double>::quiet_NaN();
+  if (!value.is_string()) return value.get<double>();
+  const std::string text = value.get<std::string>();
+  if (text == "nan") return std::numeric_limits<double>::quiet_NaN();
+  if (text == "inf") return std::numeric_limits<double>::infinity();
+  if (text == "-inf") return -std::numeric_limits<double>::infinity();
+  throw json::type_error::create(302, "loss '" + text + "' is not a number", &value);
+}
 
 std::string ShapeOf(const torch::Tensor& t) {
   std::ostringstream s;
@@ -163,10 +181,10 @@ void SaveCheckpoint(const std::string& dir, MsactModel& model, const NormStats& 
     if (state->pending_log_steps > 0) {
       const LossValues& sum = state->pending_log_sum;
       s["pending_log"] = {{"steps", state->pending_log_steps},
-                          {"total", sum.total},
-                          {"reconstruction", sum.reconstruction},
-                          {"kl", sum.kl},
-                          {"attention", sum.attention}};
+                          {"total", LossJson(sum.total)},
+                          {"reconstruction", LossJson(sum.reconstruction)},
+                          {"kl", LossJson(sum.kl)},
+                          {"attention", LossJson(sum.attention)}};
     }
     WriteTextFile(partial / kTrainingStateFile, s.dump(2));
   }
@@ -223,11 +241,7 @@ TrainingState LoadTrainingState(const std::string& dir, torch::optim::Optimizer*
     if (s.contains("pending_log")) {  // absent: written on a --log-interval row
       const json& pending = s.at("pending_log");
       state.pending_log_steps = pending.at("steps").get<int64_t>();
-      // JSON has no NaN or infinity: a diverged loss was written as null.
-      auto value = [&](const char* key) {
-        const json& v = pending.at(key);
-        return v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>();
-      };
+      auto value = [&](const char* key) { return LossFromJson(pending.at(key)); };
       state.pending_log_sum = {value("total"), value("reconstruction"), value("kl"),
                                value("attention")};
     }

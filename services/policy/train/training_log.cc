@@ -1,7 +1,9 @@
 #include "services/policy/train/training_log.h"
 
 #include <cstdlib>
+#include <optional>
 #include <sstream>
+#include <vector>
 
 #include "services/common/line_plot.h"
 
@@ -9,6 +11,37 @@ namespace msact::policy {
 namespace {
 
 constexpr char kMetricsHeader[] = "step,split,total,reconstruction,kl,attention,elapsed_s";
+
+/// One row of metrics.csv.
+struct MetricsRow {
+  int64_t step = 0;
+  std::string split;
+  double total = 0, reconstruction = 0, attention = 0;
+};
+
+// A row a run killed in the middle of writing it (or a full disk) cut short is no row: nullopt.
+std::optional<MetricsRow> ParseRow(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream in(line);
+  for (std::string field; std::getline(in, field, ',');) fields.push_back(field);
+  if (fields.size() != 7) return std::nullopt;
+  auto number = [](const std::string& text, double* out) {
+    char* end = nullptr;
+    *out = std::strtod(text.c_str(), &end);
+    return !text.empty() && *end == '\0';
+  };
+  MetricsRow row;
+  char* step_end = nullptr;
+  row.step = std::strtoll(fields[0].c_str(), &step_end, 10);
+  row.split = fields[1];
+  double kl = 0, elapsed_s = 0;
+  const bool whole =
+      !fields[0].empty() && *step_end == '\0' && (row.split == "train" || row.split == "val") &&
+      number(fields[2], &row.total) && number(fields[3], &row.reconstruction) &&
+      number(fields[4], &kl) && number(fields[5], &row.attention) && number(fields[6], &elapsed_s);
+  if (!whole) return std::nullopt;
+  return row;
+}
 
 }  // namespace
 
@@ -20,10 +53,9 @@ TrainingLog::TrainingLog(const std::filesystem::path& out_dir,
     std::ifstream in(csv_path_);
     std::string kept, line;
     while (std::getline(in, line)) {
-      // The header and every row of a step at or before the resumed one.
-      if (kept.empty() || std::strtoll(line.c_str(), nullptr, 10) <= *resumed_at_step) {
-        kept += line + '\n';
-      }
+      // The header and every whole row of a step at or before the resumed one.
+      const std::optional<MetricsRow> row = ParseRow(line);
+      if (kept.empty() || (row && row->step <= *resumed_at_step)) kept += line + '\n';
     }
     const std::filesystem::path partial = csv_path_.string() + ".partial";
     std::ofstream out(partial, std::ios::trunc);
@@ -72,26 +104,18 @@ void TrainingLog::Plot() const {
   LineSeries train_total{"train total", {}, {}}, train_rec{"train L_rec", {}, {}},
       train_att{"train L_att", {}, {}}, val_total{"val total", {}, {}};
   while (std::getline(in, line)) {
-    std::stringstream fields(line);
-    std::string step, split, total, rec, kl, att;
-    std::getline(fields, step, ',');
-    std::getline(fields, split, ',');
-    std::getline(fields, total, ',');
-    std::getline(fields, rec, ',');
-    std::getline(fields, kl, ',');
-    std::getline(fields, att, ',');
-    if (step.empty() || total.empty()) continue;
-    const double s = std::stod(step);
-    if (split == "train") {
-      train_total.x.push_back(s);
-      train_total.y.push_back(std::stod(total));
-      train_rec.x.push_back(s);
-      train_rec.y.push_back(std::stod(rec));
-      train_att.x.push_back(s);
-      train_att.y.push_back(std::stod(att));
+    const std::optional<MetricsRow> row = ParseRow(line);
+    if (!row) continue;
+    auto add = [step = static_cast<double>(row->step)](LineSeries* series, double value) {
+      series->x.push_back(step);
+      series->y.push_back(value);
+    };
+    if (row->split == "train") {
+      add(&train_total, row->total);
+      add(&train_rec, row->reconstruction);
+      add(&train_att, row->attention);
     } else {
-      val_total.x.push_back(s);
-      val_total.y.push_back(std::stod(total));
+      add(&val_total, row->total);
     }
   }
   WriteLinePlotPng(png_path_.string(), {train_total, train_rec, train_att, val_total},

@@ -19,7 +19,8 @@ class TrainingLog {
  public:
   /// A run resumed at step `resumed_at_step` keeps the CSV's rows up to that step and adds to
   /// them; the rows after it, which a run killed after its checkpoint wrote, are dropped (the
-  /// resumed run writes them again). A new run (nullopt, or no CSV yet) starts the CSV afresh.
+  /// resumed run writes them again), and so is a row cut short by a kill or a full disk. A new
+  /// run (nullopt, or no CSV yet) starts the CSV afresh.
   TrainingLog(const std::filesystem::path& out_dir, std::optional<int64_t> resumed_at_step);
 
   /// Adds one training step's losses to the row being gathered.
@@ -32,7 +33,7 @@ class TrainingLog {
   /// Writes the train row of the steps added since the last one; returns their mean.
   LossValues WriteTrainRow(int64_t step, double elapsed_s);
   void WriteValidationRow(int64_t step, const LossValues& losses, double elapsed_s);
-  /// Redraws loss_curve.png from the CSV.
+  /// Redraws loss_curve.png from the CSV's whole rows.
   void Plot() const;
 
   const std::filesystem::path& csv_path() const { return csv_path_; }

@@ -132,8 +132,9 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   state.step = 3;
   state.seed = 42;
   state.run_json = R"({"note": "test"})";
-  // Not exact in decimal, and a diverged loss, which JSON has no number for.
-  state.pending_log_sum = {1.0 / 3.0, 0.1, 2e-17, std::numeric_limits<double>::quiet_NaN()};
+  // Not exact in decimal, and diverged losses, which JSON has no number for.
+  state.pending_log_sum = {1.0 / 3.0, 2e-17, std::numeric_limits<double>::infinity(),
+                           std::numeric_limits<double>::quiet_NaN()};
   state.pending_log_steps = 2;
   SaveCheckpoint(Path("ckpt"), model, stats_, optimizer.get(), &state);
   const std::vector<double> uninterrupted = RunSteps(model, *optimizer, episodes, config_, 3, 6);
@@ -146,8 +147,8 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   // The half-gathered metrics row comes back bit for bit.
   EXPECT_EQ(loaded.pending_log_steps, 2);
   EXPECT_EQ(loaded.pending_log_sum.total, 1.0 / 3.0);
-  EXPECT_EQ(loaded.pending_log_sum.reconstruction, 0.1);
-  EXPECT_EQ(loaded.pending_log_sum.kl, 2e-17);
+  EXPECT_EQ(loaded.pending_log_sum.reconstruction, 2e-17);
+  EXPECT_EQ(loaded.pending_log_sum.kl, std::numeric_limits<double>::infinity());
   EXPECT_TRUE(std::isnan(loaded.pending_log_sum.attention));
   const std::vector<double> continued =
       RunSteps(resumed.model, *resumed_optimizer, episodes, config_, 3, 6);
@@ -162,6 +163,26 @@ TEST_F(CheckpointTest, ResumeContinuesTheSameLossTrajectory) {
   const std::vector<double> restarted =
       RunSteps(fresh.model, *fresh_optimizer, episodes, config_, 3, 6);
   EXPECT_NE(restarted.back(), uninterrupted.back());
+}
+
+TEST_F(CheckpointTest, APendingRowReadsEarlierNullsAsNanAndRefusesAWordThatIsNoNumber) {
+  MsactModel model(config_);
+  auto optimizer = MakeOptimizer(model, kRates, 1e-4);
+  TrainingState state;
+  state.pending_log_steps = 1;
+  SaveCheckpoint(Path("ckpt"), model, stats_, optimizer.get(), &state);
+  auto write_pending = [&](const std::string& pending) {
+    std::ofstream(Path("ckpt/training_state.json"))
+        << R"({"step": 1, "seed": 2, "run": {}, "pending_log": )" << pending << "}";
+  };
+  write_pending(
+      R"({"steps": 1, "total": null, "reconstruction": "-inf", "kl": 0, "attention": 1})");
+  const TrainingState loaded = LoadTrainingState(Path("ckpt"), optimizer.get());
+  EXPECT_TRUE(std::isnan(loaded.pending_log_sum.total)) << "as checkpoints before strings wrote it";
+  EXPECT_EQ(loaded.pending_log_sum.reconstruction, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(loaded.pending_log_sum.attention, 1.0);
+  write_pending(R"({"steps": 1, "total": "huge", "reconstruction": 0, "kl": 0, "attention": 0})");
+  ExpectThrowsWith([&] { LoadTrainingState(Path("ckpt"), optimizer.get()); }, "malformed");
 }
 
 // A torchvision-style ResNet18 state dict: every backbone tensor plus fc.* and

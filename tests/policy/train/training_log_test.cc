@@ -56,5 +56,26 @@ TEST(TrainingLogTest, TrainRowsAverageTheirStepsAndAResumedRunAppendsAfterItsSte
   EXPECT_EQ(Lines(dir.path() / "metrics.csv").size(), 1u) << "a new run starts a new CSV";
 }
 
+TEST(TrainingLogTest, AResumedRunDropsARowThatAKillCutShortAndPlotsTheRest) {
+  testing::ScopedTempDir dir("msact_training_log_torn");
+  {
+    TrainingLog dut(dir.path(), std::nullopt);
+    dut.AddStep({1.0, 0.5, 0.25, 0.0});
+    dut.WriteTrainRow(1, 10.0);
+  }
+  // Killed while writing step 2's row: no newline, fields missing.
+  std::ofstream(dir.path() / "metrics.csv", std::ios::app) << "2,train,0.5,0.25";
+  {
+    TrainingLog resumed(dir.path(), /*resumed_at_step=*/2);
+    resumed.AddStep({2.0, 1.0, 0.0, 0.5});
+    resumed.WriteTrainRow(3, 12.0);
+    resumed.Plot();
+  }
+  EXPECT_EQ(Lines(dir.path() / "metrics.csv"),
+            (std::vector<std::string>{"step,split,total,reconstruction,kl,attention,elapsed_s",
+                                      "1,train,1,0.5,0.25,0,10", "3,train,2,1,0,0.5,12"}));
+  EXPECT_GT(std::filesystem::file_size(dir.path() / "loss_curve.png"), 100u);
+}
+
 }  // namespace
 }  // namespace msact::policy
