@@ -32,6 +32,7 @@ std::string Format(const char* format, double a, double b = 0, double c = 0) {
 
 /// One evaluation's figures from its summary.json.
 struct EvalFigures {
+  bool complete = false;  // the stage is; its summary.json may still be absent (adopted)
   bool present = false;
   int64_t episodes = 0;
   std::vector<std::string> stage_names;
@@ -41,6 +42,7 @@ struct EvalFigures {
 
 EvalFigures ReadEval(const Stage& stage, bool complete) {
   EvalFigures f;
+  f.complete = complete;
   const fs::path path = fs::path(stage.dir) / "summary.json";
   if (!complete || !fs::exists(path)) return f;
   std::ifstream in(path);
@@ -55,8 +57,12 @@ EvalFigures ReadEval(const Stage& stage, bool complete) {
   return f;
 }
 
+// What stands where a result is not: a stage adopted as complete whose outputs are not in this
+// directory (they were made elsewhere) is no stage still to run.
+std::string Absent(bool complete) { return complete ? "complete, no outputs" : "not run"; }
+
 std::string Cell(const EvalFigures& f, size_t column) {
-  if (!f.present || column >= f.successes.size()) return "not run";
+  if (!f.present || column >= f.successes.size()) return Absent(f.complete);
   const Interval ci = WilsonInterval(f.successes[column], f.episodes);
   return Format("%.0f%% [%.0f, %.0f]", 100.0 * f.successes[column] / f.episodes, 100 * ci.lo,
                 100 * ci.hi);
@@ -223,15 +229,15 @@ void WriteReport(const Protocol& protocol) {
       md << "\n";
       for (const VariantSpec& v : protocol.variants) {
         const EvalFigures& f = clean[v.name];
-        md << "| " << v.name << " | " << (f.present ? Cell(f, f.successes.size() - 1) : "not run")
-           << " |";
+        md << "| " << v.name << " | "
+           << (f.present ? Cell(f, f.successes.size() - 1) : Absent(f.complete)) << " |";
         for (const auto& [condition, episodes] : protocol.evaluation.conditions) {
           const EvalFigures d = eval_of(task, v.name, condition);
           const bool planned =
               std::find(v.conditions.begin(), v.conditions.end(), condition) != v.conditions.end();
           md << " "
              << (d.present ? Cell(d, d.successes.size() - 1)
-                 : planned ? "not run"
+                 : planned ? Absent(d.complete)
                            : "not planned")
              << " |";
           if (d.present) {
@@ -264,6 +270,10 @@ void WriteReport(const Protocol& protocol) {
           continue;
         }
         const std::vector<fs::path> traces = Traces(it->second->stage.dir);
+        if (traces.empty()) {
+          md << "| " << v.name << " | " << Absent(true) << " | | | | | | |\n";
+          continue;
+        }
         std::vector<DriftFigures> drifts;
         std::map<std::string, double> intensity;
         for (const fs::path& trace : traces) {
@@ -292,7 +302,6 @@ void WriteReport(const Protocol& protocol) {
           if (intensity.count(m)) results["tasks"][task]["intensity"][v.name][m] = intensity[m];
         }
         md << "\n";
-        if (traces.empty()) continue;
         // Pictures of the traced episode that got furthest (the first of those): intensity over
         // the episode, points on frames.
         fs::path shown = traces.front();

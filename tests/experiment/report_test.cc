@@ -121,6 +121,23 @@ TEST_F(ReportTest, DisturbancesAreReportedBesideTheCleanResult) {
   EXPECT_NE(md.find("| sa_clean_only | not run | not planned |"), std::string::npos) << md;
 }
 
+TEST_F(ReportTest, AStageAdoptedAsCompleteWithoutItsOutputsIsNotReportedAsStillToRun) {
+  protocol_.evaluation.analysis_episodes = 3;
+  Evaluated("eval transfer_cube/msact/clean", {10, 10, 9});
+  // Run on a machine that is gone: its figures are recorded elsewhere, not here.
+  AdoptStage(protocol_, "eval transfer_cube/sa/clean", /*complete=*/true);
+  AdoptStage(protocol_, "eval transfer_cube/sa/analysis", /*complete=*/true);
+  WriteReport(protocol_);
+  const std::string md = Report();
+  EXPECT_NE(md.find("| sa | complete, no outputs | complete, no outputs | complete, no outputs |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| sa | complete, no outputs | | |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| act | not run | not run | not run |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| act | not run | | |"), std::string::npos) << md;
+  EXPECT_FALSE(Results()["tasks"]["transfer_cube"]["fisher_final_vs_msact"].contains("sa"));
+}
+
 TEST_F(ReportTest, AStageDirectoryOfAnotherProtocolStopsTheReport) {
   Evaluated("eval transfer_cube/act/clean", {9, 7, 3});
   std::string changed = kProtocolText;
