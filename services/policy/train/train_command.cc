@@ -128,7 +128,7 @@ TrainConfig ResolveTrainConfig(const TrainFlags& flags) {
 
 int RunTrainCommand(const TrainFlags& flags) {
   SetupLogging("msact-policy-train", flags.log_level);
-  // Ctrl-C, or SIGTERM from the experiment runner, loses none of the steps done.
+  // Ctrl-C, SIGTERM from the experiment runner, or a closed terminal loses none of the steps done.
   InstallShutdownHandlers();
   const TrainSummary summary = Train(ResolveTrainConfig(flags), ShutdownRequested);
   if (summary.stopped) return kExitStopped;
