@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "services/common/line_plot.h"
+#include "services/common/metrics_csv.h"
 #include "services/common/progress.h"
 #include "services/common/statistics.h"
 #include "services/experiment/attention_analysis.h"
@@ -72,17 +73,10 @@ std::string Cell(const EvalFigures& f, size_t column) {
 LineSeries ValidationLoss(const std::string& run_dir, const std::string& name) {
   LineSeries series{name, {}, {}};
   std::ifstream in(fs::path(run_dir) / "metrics.csv");
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::stringstream fields(line);
-    std::string step, split, total;
-    std::getline(fields, step, ',');
-    std::getline(fields, split, ',');
-    std::getline(fields, total, ',');
-    if (split != "val" || step.empty() || total.empty()) continue;  // trainer.cc: "val"
-    series.x.push_back(std::stod(step));
-    series.y.push_back(std::stod(total));
+  for (const MetricsRow& row : MetricsRow::ReadAll(in)) {
+    if (row.split != "val") continue;
+    series.x.push_back(static_cast<double>(row.step));
+    series.y.push_back(row.total);
   }
   return series;
 }

@@ -16,6 +16,7 @@ msact_add_test(NAME common_unit_test
     lcm_wire_check_test.cc
     logging_test.cc
     message_validation_test.cc
+    metrics_csv_test.cc
     progress_test.cc
     rate_loop_test.cc
     robot_spec_test.cc

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "services/common/metrics_csv.h"
 #include "services/common/statistics.h"
 #include "services/experiment/experiment_runner.h"
 #include "tests/experiment/protocol_fixture.h"
@@ -136,6 +137,20 @@ TEST_F(ReportTest, AStageAdoptedAsCompleteWithoutItsOutputsIsNotReportedAsStillT
   EXPECT_NE(md.find("| act | not run | not run | not run |"), std::string::npos) << md;
   EXPECT_NE(md.find("| act | not run | | |"), std::string::npos) << md;
   EXPECT_FALSE(Results()["tasks"]["transfer_cube"]["fisher_final_vs_msact"].contains("sa"));
+}
+
+TEST_F(ReportTest, TheValidationLossIsTheLastWholeValidationRowOfMetricsCsv) {
+  AdoptStage(protocol_, "train transfer_cube/msact", /*complete=*/false);
+  std::ofstream(Dir("train transfer_cube/msact") / "metrics.csv")
+      << MetricsRow::kHeader << "\n"
+      << "10,train,0.9,0.5,0.1,0.3,5\n10,val,0.8,0.5,0.1,0.3,6\n"
+      << "20,val,zero point seven,0.4,0.1,0.3,9\n"  // anyone's file
+      << "20,train,0.6,0.4,0.1,0.2,10\n"
+      << "20,val,0.5,0.3,0.1,0.2,1";  // being written, or cut short by a kill: no newline yet
+  WriteReport(protocol_);
+  EXPECT_DOUBLE_EQ(
+      Results()["tasks"]["transfer_cube"]["final_validation_loss"]["msact"].get<double>(), 0.8);
+  EXPECT_TRUE(fs::exists(fs::path(protocol_.output_dir) / "loss_transfer_cube.png"));
 }
 
 TEST_F(ReportTest, AStageDirectoryOfAnotherProtocolStopsTheReport) {

@@ -63,8 +63,9 @@ TEST(TrainingLogTest, AResumedRunDropsARowThatAKillCutShortAndPlotsTheRest) {
     dut.AddStep({1.0, 0.5, 0.25, 0.0});
     dut.WriteTrainRow(1, 10.0);
   }
-  // Killed while writing step 2's row: no newline, fields missing.
-  std::ofstream(dir.path() / "metrics.csv", std::ios::app) << "2,train,0.5,0.25";
+  // Killed while writing step 2's row "2,train,0.5,0.25,0,0,11.5": every field there, the last
+  // one cut short, and no newline.
+  std::ofstream(dir.path() / "metrics.csv", std::ios::app) << "2,train,0.5,0.25,0,0,1";
   {
     TrainingLog resumed(dir.path(), /*resumed_at_step=*/2);
     resumed.AddStep({2.0, 1.0, 0.0, 0.5});
