@@ -76,12 +76,13 @@ void Send(mg_connection* connection, const HttpResponse& response) {
 
 }  // namespace
 
-HttpResponse HttpResponse::Json(const std::string& json, int status) {
-  return {status, "application/json", json};
+HttpResponse HttpResponse::Json(const nlohmann::json& value, int status) {
+  return {status, "application/json",
+          value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
 }
 
 HttpResponse HttpResponse::Error(int status, const std::string& message) {
-  return Json(nlohmann::json{{"error", message}}.dump(), status);
+  return Json(nlohmann::json{{"error", message}}, status);
 }
 
 HttpServer::HttpServer(const std::string& listen, int num_threads,
@@ -111,12 +112,12 @@ HttpServer::~HttpServer() {
 }
 
 HttpResponse HttpServer::Dispatch(const HttpRequest& request) const {
-  if (request.method != "GET" && request.method != "POST") {
-    return HttpResponse::Error(405, request.method + " is not served: GET or POST");
-  }
-  const auto it = routes_.find(request.path);
-  if (it == routes_.end()) return HttpResponse::Error(404, "no such page: " + request.path);
   try {
+    if (request.method != "GET" && request.method != "POST") {
+      return HttpResponse::Error(405, request.method + " is not served: GET or POST");
+    }
+    const auto it = routes_.find(request.path);
+    if (it == routes_.end()) return HttpResponse::Error(404, "no such page: " + request.path);
     return it->second(request);
   } catch (const std::exception& error) {
     return HttpResponse::Error(500, error.what());

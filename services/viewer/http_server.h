@@ -2,6 +2,7 @@
 
 #include <functional>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -33,7 +34,9 @@ struct HttpResponse {
   std::string content_type = "application/json";
   std::string body;
 
-  static HttpResponse Json(const std::string& json, int status = 200);
+  /// `value` as JSON text. A string in it that is not UTF-8 (a byte from a URL, a heartbeat, an
+  /// episode's task: anyone's) is sent with U+FFFD for each bad byte instead of failing.
+  static HttpResponse Json(const nlohmann::json& value, int status = 200);
   static HttpResponse Error(int status, const std::string& message);  ///< {"error": message}
 };
 

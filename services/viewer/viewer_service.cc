@@ -181,7 +181,7 @@ HttpResponse ViewerService::HandleLive(const HttpRequest&) {
   std::lock_guard<std::mutex> lock(mutex_);
   json snapshot = live_.Snapshot(NowUtime());
   snapshot["dataset_dir"] = dataset_ ? dataset_->dir() : "";
-  return HttpResponse::Json(snapshot.dump());
+  return HttpResponse::Json(snapshot);
 }
 
 HttpResponse ViewerService::HandleFrame(const HttpRequest& request) {
@@ -224,20 +224,19 @@ HttpResponse ViewerService::HandleRecorder(const HttpRequest& request) {
       live_.recording().Request(body["action"].get<std::string>(), number("countdown_s", 3),
                                 number("duration_s", 0), task, NowUtime());
   if (!error.empty()) return HttpResponse::Error(409, error);
-  return HttpResponse::Json(json{{"accepted", body["action"]}}.dump(), 202);
+  return HttpResponse::Json(json{{"accepted", body["action"]}}, 202);
 }
 
 HttpResponse ViewerService::HandleDataset(const HttpRequest&) {
   if (!dataset_)
     return HttpResponse::Error(404, "no dataset: start msact-viewer with --dataset DIR");
-  return HttpResponse::Json(dataset_->ListEpisodes().dump());
+  return HttpResponse::Json(dataset_->ListEpisodes());
 }
 
 HttpResponse ViewerService::HandleDatasetEpisode(const HttpRequest& request) {
   if (!dataset_)
     return HttpResponse::Error(404, "no dataset: start msact-viewer with --dataset DIR");
-  return Answer(
-      [&] { return HttpResponse::Json(dataset_->Episode(Param(request, "name")).dump()); });
+  return Answer([&] { return HttpResponse::Json(dataset_->Episode(Param(request, "name"))); });
 }
 
 HttpResponse ViewerService::HandleDatasetFrame(const HttpRequest& request) {

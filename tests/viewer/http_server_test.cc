@@ -27,18 +27,20 @@ class HttpServerTest : public ::testing::Test {
              {{"/echo",
                [this](const HttpRequest& r) {
                  ++calls_;
-                 return HttpResponse::Json(json{
-                     {"method", r.method},
-                     {"path", r.path},
-                     {"query", r.query},
-                     {"headers", r.headers},
-                     {"body_size", r.body.size()},
-                     {"body_start",
-                      r.body.substr(0, 16)}}.dump());
+                 return HttpResponse::Json(json{{"method", r.method},
+                                                {"path", r.path},
+                                                {"query", r.query},
+                                                {"headers", r.headers},
+                                                {"body_size", r.body.size()},
+                                                {"body_start", r.body.substr(0, 16)}});
                }},
               {"/status",
                [](const HttpRequest&) {
                  return HttpResponse{422, "text/plain", "x"};
+               }},
+              {"/latin1",
+               [](const HttpRequest&) {
+                 return HttpResponse::Json(json{{"name", "caf\xE9"}});
                }},
               {"/throw",
                [](const HttpRequest&) -> HttpResponse { throw std::runtime_error("boom"); }},
@@ -65,7 +67,7 @@ class HttpServerTest : public ::testing::Test {
     met_.notify_all();
     const bool together =
         met_.wait_for(lock, std::chrono::seconds(10), [&] { return inside_ >= 2; });
-    return HttpResponse::Json(together ? "\"together\"" : "\"alone\"");
+    return HttpResponse::Json(together ? "together" : "alone");
   }
 
   std::atomic<int> calls_{0};
@@ -89,6 +91,18 @@ TEST_F(HttpServerTest, ExactPathsReachTheirHandlerWhoseAnswerIsSentAsIs) {
     EXPECT_EQ(Error(r), std::string("no such page: ") + path);
   }
   EXPECT_EQ(calls_, 1);
+}
+
+// civetweb URL-decodes the path: "%FF" reaches the server as a byte that is no UTF-8, and so
+// can a handler's text, from a heartbeat or an episode file.
+TEST_F(HttpServerTest, BytesThatAreNoUtf8AreAnsweredWithReplacementCharacters) {
+  const testing::HttpResult missing = Get("/%FF%FE");
+  EXPECT_EQ(missing.status, 404);
+  EXPECT_EQ(Error(missing), "no such page: /\uFFFD\uFFFD");
+  const testing::HttpResult latin1 = Get("/latin1");
+  EXPECT_EQ(latin1.status, 200);
+  EXPECT_EQ(json::parse(latin1.body)["name"], "caf\uFFFD");
+  EXPECT_EQ(Get("/status").status, 422) << "the server goes on";
 }
 
 TEST_F(HttpServerTest, OnlyGetAndPostAreServed) {

@@ -12,6 +12,7 @@
 
 #include "msact/recorder_control_t.hpp"
 #include "msact/recorder_status_t.hpp"
+#include "msact/service_heartbeat_t.hpp"
 #include "services/common/channels.h"
 #include "services/common/episode_io.h"
 #include "services/common/image_codec.h"
@@ -209,7 +210,18 @@ TEST_F(ViewerServiceTest, HostileRequestsGetAnAnswerAndTheViewerGoesOn) {
   recorder_status_t status{};
   status.state = recorder_status_t::STATE_IDLE;
   peer_.Publish(kRecorderStatusChannel, &status);
-  ASSERT_TRUE(PollUntil([&] { return GetJson("/api/live")["recorder"]["seen"].get<bool>(); }));
+  // A heartbeat's strings are anyone's bytes: these are no UTF-8.
+  service_heartbeat_t heartbeat{};
+  heartbeat.utime = 1000;
+  heartbeat.service = "caf\xE9";
+  heartbeat.host = "\xFF";
+  heartbeat.state_detail = "\xC3";
+  peer_.Publish(kHeartbeatChannel, &heartbeat);
+  ASSERT_TRUE(PollUntil([&] {
+    const json live = GetJson("/api/live");
+    return live["recorder"]["seen"].get<bool>() &&
+           live.dump().find("caf\xEF\xBF\xBD") != std::string::npos;
+  }));
   std::mt19937 random(20261216);
   const std::vector<std::string> methods = {"GET", "POST", "PUT", "DELETE", "HEAD", "OPTIONS"};
   const std::vector<std::string> paths = {"/",
@@ -222,6 +234,7 @@ TEST_F(ViewerServiceTest, HostileRequestsGetAnAnswerAndTheViewerGoesOn) {
                                           "/api/dataset/frame",
                                           "/api/../../etc/passwd",
                                           "/%00",
+                                          "/%FF",
                                           "//api/live"};
   const std::vector<std::string> keys = {"camera", "seq", "name", "tick", "action", "x"};
   const std::vector<std::string> values = {"top",
@@ -233,6 +246,7 @@ TEST_F(ViewerServiceTest, HostileRequestsGetAnAnswerAndTheViewerGoesOn) {
                                            "%2e%2e%2fepisode_0.hdf5",
                                            "%",
                                            "%zz",
+                                           "%FF%C3",
                                            "",
                                            std::string(3000, 'a'),
                                            "1e9",
