@@ -180,6 +180,15 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
         impl.Fail("dataset " + name + " must be (T, padded_len) when compressed");
     } else {
       if (dims.size() != 4 || dims[3] != 3) impl.Fail("dataset " + name + " must be (T, H, W, 3)");
+      // One size for every camera: a frame is read as the layout's H x W x 3 bytes.
+      const bool first = impl.images.empty();
+      if (!first && (static_cast<int>(dims[1]) != impl.layout.image_height ||
+                     static_cast<int>(dims[2]) != impl.layout.image_width)) {
+        impl.Fail("dataset " + name + " holds " + std::to_string(dims[1]) + "x" +
+                  std::to_string(dims[2]) + " frames, /observations/images/" + cameras[0] + " " +
+                  std::to_string(impl.layout.image_height) + "x" +
+                  std::to_string(impl.layout.image_width) + ": every camera must have one size");
+      }
       impl.layout.image_height = static_cast<int>(dims[1]);
       impl.layout.image_width = static_cast<int>(dims[2]);
     }
@@ -233,8 +242,12 @@ EpisodeReader::EpisodeReader(const std::string& path) : impl_(std::make_unique<I
     if (ticks > 0) {
       // Image size from the first frame's JPEG header.
       std::vector<uint8_t> first = ReadStoredFrame(cameras[0], 0);
-      impl.codec.ReadJpegSize(first.data(), first.size(), &impl.layout.image_width,
-                              &impl.layout.image_height);
+      try {
+        impl.codec.ReadJpegSize(first.data(), first.size(), &impl.layout.image_width,
+                                &impl.layout.image_height);
+      } catch (const ImageCodecError& error) {
+        impl.Fail("frame 0 of /observations/images/" + cameras[0] + ": " + error.what());
+      }
     }
   }
 }
@@ -320,6 +333,12 @@ void DecodeStoredFrame(const EpisodeLayout& layout, const std::vector<uint8_t>& 
                       out);
     out->format = PixelFormat::kRgb8;
     return;
+  }
+  const size_t frame_bytes = static_cast<size_t>(layout.image_width) * layout.image_height * 3;
+  if (stored.size() != frame_bytes) {
+    throw ImageCodecError("a raw frame of " + std::to_string(stored.size()) + " bytes, not " +
+                          std::to_string(layout.image_height) + "x" +
+                          std::to_string(layout.image_width) + "x3");
   }
   if (out->width != layout.image_width || out->height != layout.image_height ||
       out->format != PixelFormat::kRgb8) {

@@ -7,9 +7,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "services/common/hdf5_handle.h"
 #include "services/common/image_codec.h"
@@ -151,6 +153,79 @@ TEST_F(EpisodeReaderTest, HugeClaimedTickCountsAreRefusedBeforeAllocating) {
       reader.ReadFrame("top", 2, &frame);
       EXPECT_EQ(frame.data, Frame(2, 0).data);
     }
+  }
+}
+
+// Rewrites dataset `name` of `path` with `fill` applied to its bytes (uint8 datasets only), or
+// as a new (dims) dataset when `dims` is given.
+void RewriteImages(const std::string& path, const std::string& name,
+                   const std::function<void(std::vector<uint8_t>*)>& fill,
+                   std::vector<hsize_t> dims = {}) {
+  H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
+  ASSERT_TRUE(file.valid());
+  if (dims.empty()) {
+    H5Handle dataset(H5Dopen2(file.get(), name.c_str(), H5P_DEFAULT));
+    H5Handle space(H5Dget_space(dataset.get()));
+    std::vector<uint8_t> bytes(H5Sget_simple_extent_npoints(space.get()));
+    ASSERT_GE(H5Dread(dataset.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()),
+              0);
+    fill(&bytes);
+    ASSERT_GE(
+        H5Dwrite(dataset.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()), 0);
+    return;
+  }
+  ASSERT_GE(H5Ldelete(file.get(), name.c_str(), H5P_DEFAULT), 0);
+  H5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
+  H5Handle dataset(H5Dcreate2(file.get(), name.c_str(), H5T_STD_U8LE, space.get(), H5P_DEFAULT,
+                              H5P_DEFAULT, H5P_DEFAULT));
+  ASSERT_TRUE(dataset.valid());
+  std::vector<uint8_t> bytes(H5Sget_simple_extent_npoints(space.get()));
+  fill(&bytes);
+  ASSERT_GE(H5Dwrite(dataset.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()),
+            0);
+}
+
+// A frame is read as the layout's H x W x 3 bytes: a camera of another size would be read past
+// its own frames (or short of them) by every reader of the file.
+TEST_F(EpisodeReaderTest, CamerasOfDifferentSizesAreRefusedWithTheirSizes) {
+  const std::string path = Path("episode_0.hdf5");
+  {
+    EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
+    AppendTicks(&dut, 0, 3);
+    dut.Close();
+  }
+  RewriteImages(path, "/observations/images/front",
+                [](std::vector<uint8_t>* b) { std::fill(b->begin(), b->end(), 7); },
+                {3, kHeight / 2, kWidth / 2, 3});
+  try {
+    EpisodeReader reader(path);
+    FAIL() << "opened cameras of two sizes";
+  } catch (const EpisodeFormatError& error) {
+    EXPECT_NE(std::string(error.what())
+                  .find("/observations/images/front holds 24x32 frames, "
+                        "/observations/images/top 48x64"),
+              std::string::npos)
+        << error.what();
+  }
+}
+
+TEST_F(EpisodeReaderTest, AFirstFrameThatIsNoJpegIsAFormatErrorNamingTheFile) {
+  const std::string path = Path("episode_0.hdf5");
+  {
+    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
+    AppendTicks(&dut, 0, 3);
+    dut.Close();
+  }
+  RewriteImages(path, "/observations/images/top",
+                [](std::vector<uint8_t>* b) { std::fill(b->begin(), b->end(), 0); });
+  try {
+    EpisodeReader reader(path);
+    FAIL() << "read a file whose frames are zeros";
+  } catch (const EpisodeFormatError& error) {
+    EXPECT_NE(std::string(error.what()).find(path), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("frame 0 of /observations/images/top"),
+              std::string::npos)
+        << error.what();
   }
 }
 
