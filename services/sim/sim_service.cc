@@ -44,18 +44,23 @@ SimService::SimService(const SimServiceConfig& config, const RobotConfig& robot,
 }
 
 void SimService::BuildSim(TaskId task) {
-  // The renderer holds GL resources of the old model: release it first.
-  renderer_.reset();
-  sim_ = std::make_unique<AlohaSim>(
+  // Built aside first: a scene that cannot hold `task` (a --scene file without its objects, or
+  // without a camera) leaves the running sim as it was.
+  auto sim = std::make_unique<AlohaSim>(
       SceneSource{config_.scene_file, ArmDrive::kJointPosition, config_.disturbance}, task, robot_);
-  camera_ids_.clear();
-  camera_channels_.clear();
+  std::vector<int> camera_ids;
+  std::vector<std::string> camera_channels;
   for (const auto& name : config_.cameras) {
-    const int id = sim_->CameraId(name);
+    const int id = sim->CameraId(name);
     if (id < 0) throw std::invalid_argument("the scene has no camera '" + name + "'");
-    camera_ids_.push_back(id);
-    camera_channels_.push_back(CameraChannel(name));
+    camera_ids.push_back(id);
+    camera_channels.push_back(CameraChannel(name));
   }
+  // The renderer holds GL resources of the old model: release it before the model goes.
+  renderer_.reset();
+  sim_ = std::move(sim);
+  camera_ids_ = std::move(camera_ids);
+  camera_channels_ = std::move(camera_channels);
   if (!camera_ids_.empty()) {
     renderer_ = std::make_unique<OffscreenRenderer>(sim_->model(), config_.image_width_px,
                                                     config_.image_height_px, config_.msaa_samples);
@@ -122,7 +127,15 @@ void SimService::ApplyPendingControl() {
   if (!pending_reset_) return;
   const sim_control_t msg = *pending_reset_;
   pending_reset_.reset();
-  Reset(msg.task.empty() ? config_.task : ParseTaskId(msg.task), static_cast<uint64_t>(msg.seed));
+  const TaskId task = msg.task.empty() ? config_.task : ParseTaskId(msg.task);
+  try {
+    Reset(task, static_cast<uint64_t>(msg.seed));
+  } catch (const std::exception& error) {
+    // The scene cannot hold that task: the sim goes on with the one it has.
+    ++ignored_controls_;
+    spdlog::warn("reset to task {} refused: {}", TaskName(task), error.what());
+    return;
+  }
   spdlog::info("reset: task {} seed {}", TaskName(config_.task), msg.seed);
 }
 

@@ -112,7 +112,8 @@ class SimService {
   const arm_control::CommandGate& gate() const { return gate_; }
   /// Lockstep: accepted commands that answered an earlier tick than the one waiting.
   int64_t late_answers() const { return late_answers_; }
-  /// SIM_CONTROL messages naming an unknown task.
+  /// SIM_CONTROL messages naming an unknown task, or one the scene cannot hold (a --scene file
+  /// without its objects): the sim goes on with the task it has.
   int64_t ignored_controls() const { return ignored_controls_; }
   /// The published state message of the current tick (tests).
   const arm_state_t& last_state() const { return state_msg_; }

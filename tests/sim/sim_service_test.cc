@@ -5,10 +5,12 @@
 #include <signal.h>
 
 #include <chrono>
+#include <fstream>
 #include <limits>
 #include <map>
 
 #include "services/common/lcm_node.h"
+#include "services/sim/scene_xml.h"
 #include "services/sim/sim_service.h"
 #include "tests/common/test_support.h"
 
@@ -202,6 +204,45 @@ TEST(SimServiceInProcessTest, TheStopPredicateEndsAnEpisodeAndCutsALockstepWaitS
   EXPECT_FALSE(report.answered);
   EXPECT_EQ(asked, 4);
   EXPECT_EQ(dut.held_ticks(), held_before + 1);
+}
+
+// A --scene file holds one task's objects: a SIM_CONTROL reset to the other task is refused
+// and counted, and the sim goes on with the scene it has; a reset within the task still works.
+TEST(SimServiceInProcessTest, AResetToATaskTheSceneFileCannotHoldIsRefusedAndTheSimGoesOn) {
+  testing::ScopedTempDir dir("msact_sim_scene");
+  const std::string scene = (dir.path() / "transfer_cube.xml").string();
+  std::ofstream(scene) << sim::AlohaSceneXml(sim::TaskId::kTransferCube,
+                                             sim::ArmDrive::kJointPosition);
+  FakeClock clock;
+  LcmNode node("memq://", "msact-sim", &clock);
+  std::optional<sim_task_status_t> status;
+  node.Subscribe<sim_task_status_t>(
+      "SIM_TASK_STATUS", [&](const sim_task_status_t& m, const ReceiveInfo&) { status = m; });
+  sim::SimServiceConfig config;
+  config.cameras = {};
+  config.mode = sim::StepMode::kFast;
+  config.scene_file = scene;
+  sim::SimService dut(config, RobotConfig::OriginalAloha(), &node, &clock);
+  const auto reset = [&](const std::string& task, int64_t seed) {
+    sim_control_t control{};
+    control.utime = clock.NowUtime();
+    control.command = sim_control_t::COMMAND_RESET;
+    control.task = task;
+    control.seed = seed;
+    node.Publish("SIM_CONTROL", &control);
+    clock.AdvanceNs(20'000'000);
+    dut.RunTick();
+    dut.RunTick();
+  };
+  reset("insertion", 5);
+  EXPECT_EQ(dut.ignored_controls(), 1);
+  ASSERT_TRUE(status);
+  EXPECT_EQ(status->task, "transfer_cube");
+  EXPECT_NE(status->episode_seed, 5);
+  reset("transfer_cube", 6);
+  EXPECT_EQ(dut.ignored_controls(), 1);
+  EXPECT_EQ(status->task, "transfer_cube");
+  EXPECT_EQ(status->episode_seed, 6);
 }
 
 // On a fake clock: each tick takes 30 ms of the 20 ms period (slow rendering, say).
