@@ -33,7 +33,11 @@ namespace {
 
 TickAlignmentConfig AlignmentFor(const RecorderConfig& config) {
   TickAlignmentConfig alignment = config.alignment;
-  alignment.decode_jpeg = config.storage == ImageStorage::kRaw;
+  // Decoded on arrival wherever the writer would decode them (raw storage; ALOHA's colours
+  // re-encode a camera's JPEG): a frame whose body is corrupt is then one rejected frame, not
+  // a failed episode.
+  alignment.decode_jpeg =
+      config.storage == ImageStorage::kRaw || config.jpeg_colour == JpegColour::kAloha;
   return alignment;
 }
 

@@ -17,8 +17,10 @@ namespace msact::recorder {
 
 /// What the recorder writes and how it aligns ticks. Filled by main from flags.
 struct RecorderConfig {
-  std::string out_dir;            ///< episodes go to <out_dir>/episode_<N>.hdf5; created if absent
-  TickAlignmentConfig alignment;  ///< decode_jpeg is set from `storage` (raw: decode on arrival)
+  std::string out_dir;  ///< episodes go to <out_dir>/episode_<N>.hdf5; created if absent
+  /// decode_jpeg is set from `storage` and `jpeg_colour`: camera JPEGs are decoded on arrival
+  /// unless they are stored as they came (JPEG storage in standard colours).
+  TickAlignmentConfig alignment;
   ImageStorage storage = ImageStorage::kRaw;
   int jpeg_quality = 90;  ///< 1..100, when storage is kJpeg and frames arrive raw
   JpegColour jpeg_colour = JpegColour::kAloha;  ///< when storage is kJpeg

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -236,6 +237,42 @@ TEST_F(RecorderTest, JpegStorageInAlohasColoursReencodesCameraJpeg) {
       error += std::abs(stored.data[i] - expected.data[i]);
     }
     EXPECT_LT(error / static_cast<double>(stored.data.size()), 4.0) << "tick " << t;
+  }
+}
+
+// A JPEG with a second scan after its image has a good header and a body TurboJPEG refuses
+// ("Didn't expect more than one scan"; a body cut short only warns). Stored in ALOHA's colours
+// it must be decoded to be re-encoded: it is one rejected frame (the tick takes the camera's
+// previous one), never the end of the demonstration.
+TEST_F(RecorderTest, ACameraJpegWithACorruptBodyIsOneRejectedFrameNotAFailedEpisode) {
+  for (const ImageStorage storage : {ImageStorage::kJpeg, ImageStorage::kRaw}) {
+    SCOPED_TRACE(storage == ImageStorage::kJpeg ? "jpeg" : "raw");
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    Recorder dut(Config(storage));
+    std::string error;
+    ASSERT_TRUE(dut.Start(Ticks(6), &error)) << error;
+    Run(&dut, 0, 3);
+    image_t cut = FrameAt(3, 1, /*jpeg=*/true);
+    const uint8_t start_of_scan[] = {0xFF, 0xDA};
+    const auto scan =
+        std::search(cut.data.begin(), cut.data.end(), start_of_scan, start_of_scan + 2);
+    ASSERT_NE(scan, cut.data.end());
+    const std::vector<uint8_t> scan_header(scan, scan + 2 + (scan[2] << 8 | scan[3]));
+    cut.data.resize(cut.data.size() - 2);  // its end-of-image marker
+    cut.data.insert(cut.data.end(), scan_header.begin(), scan_header.end());
+    cut.data.insert(cut.data.end(), {0x00, 0xFF, 0xD9});
+    cut.size = static_cast<int32_t>(cut.data.size());
+    dut.OnFrame(0, FrameAt(3, 0, false), Utime(3));
+    dut.OnFrame(1, cut, Utime(3));
+    dut.OnState(test_traffic::State(3, Utime(3)), Utime(3) + 100);
+    dut.OnCommand(test_traffic::Command(3, Utime(3)), Utime(3) + 200);
+    Run(&dut, 4, 8);
+    EXPECT_EQ(dut.last_error(), "");
+    EXPECT_EQ(dut.rejected_messages(), 1);
+    EpisodeReader reader(EpisodePath(dir_.string(), 0));
+    EXPECT_TRUE(reader.complete());
+    EXPECT_EQ(reader.num_ticks(), 6);
   }
 }
 
