@@ -24,6 +24,7 @@ add_library(msact_common
   episode_files.cc
   episode_hdf5.cc
   episode_reader.cc
+  episode_write_lock.cc
   episode_writer.cc
   flag_vocabulary.cc
   heartbeat_state.cc

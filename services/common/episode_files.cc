@@ -9,6 +9,7 @@
 
 #include "services/common/episode_hdf5.h"
 #include "services/common/episode_io.h"
+#include "services/common/episode_write_lock.h"
 #include "services/common/hdf5_handle.h"
 
 namespace msact {
@@ -30,7 +31,9 @@ std::vector<EpisodeFileEntry> ListEpisodeFiles(const std::string& dir) {
     std::smatch match;
     const std::string name = item.path().filename().string();
     if (!std::regex_match(name, match, kPattern)) continue;
-    entries.push_back({std::stoll(match[1].str()), item.path().string(), match[2].matched});
+    const bool partial = match[2].matched;
+    entries.push_back({std::stoll(match[1].str()), item.path().string(), partial,
+                       partial && EpisodeWriteLock::IsHeld(item.path().string())});
   }
   std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) {
     return a.index != b.index ? a.index < b.index : !a.partial && b.partial;

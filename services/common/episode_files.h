@@ -14,6 +14,9 @@ struct EpisodeFileEntry {
   int64_t index = 0;  ///< as named; files beyond kMaxEpisodeIndex are listed too
   std::string path;
   bool partial = false;
+  /// A partial that an EpisodeWriter has open now (EpisodeWriteLock): a recording in
+  /// progress, not one a crash left behind.
+  bool being_written = false;
 };
 
 /// The highest episode index the recorder writes: 9 digits. Higher ones (a corrupted

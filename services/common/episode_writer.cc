@@ -12,6 +12,7 @@
 #include "services/common/episode_files.h"
 #include "services/common/episode_hdf5.h"
 #include "services/common/episode_io.h"
+#include "services/common/episode_write_lock.h"
 #include "services/common/image_codec.h"
 
 namespace msact {
@@ -113,6 +114,7 @@ struct EpisodeWriter::Impl {
   size_t largest_jpeg_bytes = 0;  // of any frame so far: the JPEG tick size estimate
   bool closed = false;
   bool failed = false;  // a write failed: nothing more is written, not even on destruction
+  std::unique_ptr<EpisodeWriteLock> lock;  // from creation to the rename (or the discard)
 
   // Datasets first, then the file, so that H5Fclose really closes it.
   herr_t CloseFile() {
@@ -211,6 +213,7 @@ EpisodeWriter::EpisodeWriter(const std::string& path, const EpisodeLayout& layou
   if (!impl_->file.valid()) {
     throw EpisodeWriteError(partial + ": cannot create episode file: " + Hdf5ErrorMessage());
   }
+  impl_->lock = std::make_unique<EpisodeWriteLock>(partial);
   try {
     const hid_t root = impl_->file.get();
     H5Handle observations(H5Gcreate2(root, "observations", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
@@ -438,6 +441,7 @@ void EpisodeWriter::Close(const EpisodeMetadata* final_metadata) {
     std::remove(partial.c_str());
   }
   FsyncPath(ParentDirectory(path_), O_RDONLY | O_DIRECTORY);
+  impl.lock.reset();
 }
 
 void EpisodeWriter::Discard() {
@@ -445,6 +449,7 @@ void EpisodeWriter::Discard() {
   if (impl.closed) return;
   impl.CloseFile();
   std::remove(partial_path().c_str());
+  impl.lock.reset();
 }
 
 }  // namespace msact

@@ -72,6 +72,7 @@ std::vector<EpisodeSummary> SummarizeDataset(const std::string& dir) {
     summary.index = entry.index;
     summary.path = entry.path;
     summary.partial = entry.partial;
+    summary.being_written = entry.being_written;
     try {
       EpisodeReader reader(entry.path);
       summary.num_ticks = reader.num_ticks();
@@ -122,7 +123,11 @@ std::string FormatDatasetInfo(const std::vector<EpisodeSummary>& episodes) {
     }
     if (e.sim) out << "  sim";
     if (!e.task.empty()) out << "  task=" << e.task;
-    if (e.partial) out << "  UNFINISHED: run msact-recorder repair";
+    if (e.being_written) {
+      out << "  BEING RECORDED";
+    } else if (e.partial) {
+      out << "  UNFINISHED: run msact-recorder repair";
+    }
     if (!e.partial && !e.complete) out << "  NOT MARKED COMPLETE";
     if (e.repaired) out << "  repaired (truncated)";
     if (!q.rate_ok()) out << "  LOW RATE (<" << kMinEpisodeRateHz << " Hz)";
@@ -153,6 +158,10 @@ std::vector<VerifyIssue> VerifyDataset(const std::string& dir) {
   std::vector<int64_t> indices;
   for (const EpisodeFileEntry& entry : entries) {
     const std::string& path = entry.path;
+    if (entry.being_written) {
+      issues.push_back({path, "being recorded now (a recorder has it open)", false});
+      continue;
+    }
     if (entry.partial) {
       issues.push_back(
           {path,

@@ -13,8 +13,9 @@ namespace msact::recorder {
 struct EpisodeSummary {
   int64_t index = 0;
   std::string path;
-  bool partial = false;    ///< a `.partial` file: the writer never finished
-  std::string open_error;  ///< non-empty when the file does not open as an episode
+  bool partial = false;        ///< a `.partial` file: the writer never finished
+  bool being_written = false;  ///< a partial a recorder has open now
+  std::string open_error;      ///< non-empty when the file does not open as an episode
   int64_t num_ticks = 0;
   EpisodeLayout layout;
   bool sim = false;

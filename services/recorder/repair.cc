@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "services/common/episode_io.h"
+#include "services/common/episode_write_lock.h"
 #include "services/common/hdf5_handle.h"
 #include "services/recorder/quality_report.h"
 
@@ -78,6 +79,9 @@ RepairResult RepairEpisode(const std::string& partial_path, const std::string& o
   result.output_path = output_path.empty() ? DefaultOutput(partial_path) : output_path;
   if (fs::exists(result.output_path)) {
     throw RepairError(result.output_path + " already exists; not overwriting it");
+  }
+  if (EpisodeWriteLock::IsHeld(partial_path)) {
+    throw RepairError("a recorder is writing it now; repair it only if that recorder dies");
   }
   std::unique_ptr<EpisodeReader> reader;
   try {

@@ -55,7 +55,8 @@ json DatasetBrowser::ListEpisodes() const {
               {"partial", entry.partial},
               {"error", ""}};
     if (entry.partial) {
-      e["error"] = "unfinished: msact-recorder repair " + entry.path;
+      e["error"] = entry.being_written ? "being recorded now"
+                                       : "unfinished: msact-recorder repair " + entry.path;
       episodes.push_back(std::move(e));
       continue;
     }

@@ -6,6 +6,7 @@ msact_add_test(NAME common_unit_test
     episode_files_test.cc
     episode_hdf5_test.cc
     episode_reader_test.cc
+    episode_write_lock_test.cc
     episode_writer_test.cc
     flag_vocabulary_test.cc
     heartbeat_state_test.cc

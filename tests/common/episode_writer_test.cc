@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "services/common/episode_write_lock.h"
 #include "services/common/hdf5_handle.h"
 #include "services/common/image_codec.h"
 #include "tests/common/act_layout.h"
@@ -163,6 +164,18 @@ TEST_F(EpisodeWriterTest, LayoutMatchesActLoaders) {
     dut.Close();
   }
   testing::ExpectActRawLayout(path, 20, kJoints, {"top", "front"}, kHeight, kWidth);
+}
+
+// Other processes (repair, verify) tell a recording in progress from a crashed one by this.
+TEST_F(EpisodeWriterTest, ThePartialIsLockedFromCreationToTheRename) {
+  const std::string path = Path("episode_2.hdf5");
+  EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{}, 5);
+  EXPECT_TRUE(EpisodeWriteLock::IsHeld(dut.partial_path()));
+  AppendTicks(&dut, 0, 7);
+  EXPECT_TRUE(EpisodeWriteLock::IsHeld(dut.partial_path()));
+  dut.Close();
+  EXPECT_FALSE(EpisodeWriteLock::IsHeld(path));
+  EXPECT_EQ(EpisodeReader(path).num_ticks(), 7);
 }
 
 TEST_F(EpisodeWriterTest, CloseNeverReplacesAnExistingEpisode) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "services/common/episode_io.h"
+#include "services/common/episode_write_lock.h"
 #include "services/common/image_codec.h"
 #include "services/common/robot_spec.h"
 #include "tests/common/test_support.h"
@@ -70,6 +71,11 @@ TEST_F(DatasetBrowserTest, ListsEachEpisodeWithItsLayoutAndQualityAndPartialsWit
   EXPECT_TRUE(e1["partial"].get<bool>());
   EXPECT_EQ(e1["error"], "unfinished: msact-recorder repair " + (dir_ / "episode_1.hdf5.partial"));
   EXPECT_FALSE(e1.contains("ticks")) << "a partial file is not opened";
+
+  // A recording in progress is said to be one, not offered for repair.
+  const EpisodeWriteLock recording(dir_ / "episode_1.hdf5.partial");
+  ASSERT_TRUE(recording.held());
+  EXPECT_EQ(dut_.ListEpisodes()["episodes"][1]["error"], "being recorded now");
 }
 
 TEST_F(DatasetBrowserTest, AnEpisodeHasItsJointsTimesAndDroppedFrames) {
