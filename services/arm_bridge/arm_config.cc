@@ -104,7 +104,8 @@ ArmHardwareSpec ParseSpec(const json& node, const std::string& where) {
   }
   spec.gripper_rest = Optional<double>(node, "gripper_rest", 0.0, where);
   const json safe = Required<json>(node, "safe_pose", where);
-  if (!safe.is_array() || safe.size() != aloha::kJointsPerArm) {
+  if (!safe.is_array() || safe.size() != aloha::kJointsPerArm ||
+      !std::all_of(safe.begin(), safe.end(), [](const json& v) { return v.is_number(); })) {
     throw ConfigError(where + ": 'safe_pose' must hold 7 numbers (6 joints [rad], gripper 0..1)");
   }
   for (int j = 0; j < aloha::kJointsPerArm; ++j) spec.safe_pose[j] = safe[j].get<double>();
@@ -194,7 +195,8 @@ ArmBridgeConfig ArmBridgeConfig::FromJson(const std::string& json_text, const st
   config.return_delay_us = Optional<int64_t>(root, "return_delay_us", 0, origin);
   for (const char* key : {"follower_ports", "leader_ports"}) {
     const json ports = Required<json>(root, key, origin);
-    if (!ports.is_array() || ports.size() != aloha::kNumArms) {
+    if (!ports.is_array() || ports.size() != aloha::kNumArms ||
+        !std::all_of(ports.begin(), ports.end(), [](const json& v) { return v.is_string(); })) {
       throw ConfigError(origin + ": '" + key + "' must be [left, right] device paths");
     }
     auto& target =

@@ -102,6 +102,10 @@ RobotConfig RobotConfig::FromJson(const std::string& json_text, const std::strin
   } catch (const json::parse_error& error) {
     throw ConfigError(origin + ": not valid JSON: " + error.what());
   }
+  if (!root.is_object()) throw ConfigError(origin + ": must be a JSON object");
+  if (root.contains("name") && !root["name"].is_string()) {
+    throw ConfigError(origin + ": 'name' must be a string");
+  }
   RobotConfig config;
   config.name = root.value("name", std::string("unnamed"));
   for (const char* key : {"lower_limit", "upper_limit", "start_pose"}) {

@@ -348,7 +348,9 @@ bool ApplyControl(const recorder_control_t& control, Recorder* recorder, std::st
 
 int64_t DurationTicks(double duration_s, int64_t tick_period_us) {
   if (!(duration_s > 0) || tick_period_us <= 0) return 0;
-  return std::max<int64_t>(1, std::llround(duration_s * 1e6 / tick_period_us));
+  // A duration from the network may be any finite double: beyond kMaxTicks llround is undefined.
+  const double ticks = std::min(duration_s * 1e6 / static_cast<double>(tick_period_us), kMaxTicks);
+  return std::max<int64_t>(1, std::llround(ticks));
 }
 
 }  // namespace msact::recorder

@@ -128,7 +128,10 @@ class Recorder {
 /// of the recorder's tick period. Returns false with *error when the recorder refuses.
 bool ApplyControl(const recorder_control_t& control, Recorder* recorder, std::string* error);
 
-/// [ticks] in `duration_s` at `tick_period_us` (rounded, at least 1); 0 for duration_s <= 0.
+/// The longest episode DurationTicks gives [ticks]: 600 million years at 50 Hz.
+inline constexpr double kMaxTicks = 1e18;
+/// [ticks] in `duration_s` at `tick_period_us` (rounded, at least 1, at most kMaxTicks); 0 for
+/// duration_s <= 0.
 int64_t DurationTicks(double duration_s, int64_t tick_period_us);
 
 }  // namespace msact::recorder

@@ -54,6 +54,11 @@ TEST(ArmBridgeConfigTest, BadFilesNameTheFieldAtFault) {
   expect_error(with("\"current_based_position\"", "\"teleport\""), "unknown operating mode");
   expect_error(with("\"gripper_arm_length_m\": 0.036", "\"gripper_arm_length_m\": 0.001"),
                "longer than the horn");
+  // Values of another JSON type than the field's: a clear error naming the field, no bare
+  // library type_error.
+  expect_error(with("\"safe_pose\": [", "\"safe_pose\": [\"zero\", "), "'safe_pose' must hold 7");
+  expect_error(with("\"follower_ports\": [", "\"follower_ports\": [3, "),
+               "'follower_ports' must be [left, right]");
 }
 
 TEST(GripperGeometryTest, FollowerFingerPositionMatchesAlohaCalibration) {

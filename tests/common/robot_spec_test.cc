@@ -88,6 +88,16 @@ TEST(RobotSpecTest, BadFilesGiveErrorsNamingTheProblem) {
   // Arrays of the wrong length.
   std::string short_array = R"({"lower_limit": [0], "upper_limit": [1], "start_pose": [0]})";
   EXPECT_THROW(RobotConfig::FromJson(short_array, "x"), ConfigError);
+  // JSON of another type than a field's: a ConfigError naming the file, no bare type_error.
+  for (const std::string& text : {std::string("[1, 2]"), std::string("\"robot\""),
+                                  json.replace(json.find("\"name\""), 6, "\"name\": 7, \"x\"")}) {
+    try {
+      RobotConfig::FromJson(text, "robot.json");
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const ConfigError& error) {
+      EXPECT_NE(std::string(error.what()).find("robot.json"), std::string::npos) << error.what();
+    }
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "services/common/episode_files.h"
 #include "tests/common/act_layout.h"
@@ -311,6 +312,9 @@ TEST_F(RecorderTest, ControlMessagesStartStopAndDiscard) {
   EXPECT_FALSE(dut.TakeResult()->kept);
   EXPECT_EQ(DurationTicks(20, 20'000), 1000);
   EXPECT_EQ(DurationTicks(0, 20'000), 0);
+  // RECORDER_CONTROL's duration_s is any finite double that is not negative.
+  EXPECT_EQ(DurationTicks(1e300, 20'000), static_cast<int64_t>(kMaxTicks));
+  EXPECT_EQ(DurationTicks(std::numeric_limits<double>::max(), 1), static_cast<int64_t>(kMaxTicks));
 }
 
 }  // namespace
