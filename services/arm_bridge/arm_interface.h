@@ -43,9 +43,12 @@ class ArmInterface {
   [[nodiscard]] virtual bool Deactivate() = 0;
 
   /// Starts a read of every joint; FinishRead() completes it (the bridge starts every arm's
-  /// read before finishing any, so that separate buses work in parallel).
+  /// read before finishing any, so that separate buses work in parallel). False when the
+  /// request could not be sent (an unplugged adapter); FinishRead() must follow all the same,
+  /// and counts it as a missed read.
   virtual bool StartRead() = 0;
-  /// Updates state() and the fault status. True when the whole arm answered.
+  /// Updates state() and the fault status. True when the whole arm answered; state() and its
+  /// utime change only then.
   virtual bool FinishRead() = 0;
   /// Goal positions in LCM command units [rad; gripper normalised joint 0..1]. Refused (false)
   /// while faulted or not active.

@@ -94,6 +94,10 @@ dxl::EmulatedServoChain* EmulatedRig::chain(ArmRole role, aloha::Side side) {
   return chains_[static_cast<int>(role) * aloha::kNumArms + static_cast<int>(side)].get();
 }
 
+void EmulatedRig::UnplugAdapter(ArmRole role, aloha::Side side) {
+  servers_[static_cast<int>(role) * aloha::kNumArms + static_cast<int>(side)]->UnplugAdapter();
+}
+
 std::array<std::array<std::string, aloha::kNumArms>, 2> EmulatedRig::paths() const {
   std::array<std::array<std::string, aloha::kNumArms>, 2> paths;
   for (int i = 0; i < 4; ++i) {

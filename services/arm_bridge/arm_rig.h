@@ -67,6 +67,8 @@ class EmulatedRig {
               const dxl::EmulatedBusOptions& options = {}, const std::string& link_dir = "");
   /// nullptr for an arm that is not emulated.
   dxl::EmulatedServoChain* chain(ArmRole role, aloha::Side side);
+  /// EmulatedBusServer::UnplugAdapter of an emulated arm's bus.
+  void UnplugAdapter(ArmRole role, aloha::Side side);
   /// The device paths for ArmRig ("" for arms not emulated).
   std::array<std::array<std::string, aloha::kNumArms>, 2> paths() const;
 

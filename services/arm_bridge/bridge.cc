@@ -114,11 +114,12 @@ JointVector ArmBridge::FollowerCommandUnits() const {
 void ArmBridge::ReadArms() {
   // All requests first: each arm has its own adapter, so the buses answer in parallel.
   const std::vector<ArmInterface*> arms = ActiveArms();
-  std::vector<bool> started(arms.size());
-  for (size_t i = 0; i < arms.size(); ++i) started[i] = arms[i]->StartRead();
+  for (ArmInterface* arm : arms) arm->StartRead();
   for (size_t i = 0; i < arms.size(); ++i) {
     const bool was_faulted = arms[i]->faulted();
-    if (started[i]) arms[i]->FinishRead();
+    // Also after a request that could not be sent: that is a missed read, and enough of them
+    // fault the arm (an unplugged adapter must not leave its last state looking current).
+    arms[i]->FinishRead();
     if (!was_faulted && arms[i]->faulted()) {
       spdlog::error("{} (holding: no goal writes until it recovers)", arms[i]->fault());
     }

@@ -174,7 +174,7 @@ bool DynamixelArm::Deactivate() {
 }
 
 bool DynamixelArm::StartRead() {
-  state_.utime = clock_->NowUtime();
+  read_sent_utime_ = clock_->NowUtime();
   return bus_->StartSyncRead(dxl::kStateBlockAddress, dxl::kStateBlockSize, ids_);
 }
 
@@ -239,6 +239,7 @@ bool DynamixelArm::FinishRead() {
                true);
     }
   }
+  state_.utime = read_sent_utime_;
   state_.valid = true;
   return true;
 }

@@ -53,7 +53,10 @@ class DynamixelArm final : public ArmInterface {
   /// One sync read of every servo.
   bool StartRead() override;
   bool FinishRead() override;
-  bool Read() { return StartRead() && FinishRead(); }
+  bool Read() {
+    StartRead();
+    return FinishRead();
+  }
 
   /// One sync write (shadows follow through their Secondary ID).
   bool Write(const std::array<double, aloha::kJointsPerArm>& command) override;
@@ -101,6 +104,7 @@ class DynamixelArm final : public ArmInterface {
   std::vector<std::string> warnings_;
   bool torque_on_ = false;
   int missed_reads_ = 0;
+  int64_t read_sent_utime_ = 0;  // [us since epoch] of the read in progress
   int good_reads_since_fault_ = 0;
 };
 

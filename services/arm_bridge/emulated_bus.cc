@@ -68,6 +68,13 @@ EmulatedBusServer::~EmulatedBusServer() {
   if (master_fd_ >= 0) close(master_fd_);
 }
 
+void EmulatedBusServer::UnplugAdapter() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+  if (master_fd_ >= 0) close(master_fd_);
+  master_fd_ = -1;
+}
+
 void EmulatedBusServer::Reply(const std::vector<EmulatedServoChain::Reply>& replies,
                               int64_t start_ns) {
   const int baud = chain_->baud_rate();

@@ -39,6 +39,11 @@ class EmulatedBusServer {
   const std::string& pty_path() const { return pty_path_; }
   int64_t ignored_wrong_baud() const { return ignored_wrong_baud_.load(); }
 
+  /// The adapter leaves the USB bus: the pty's master closes, so the port's writes and reads
+  /// fail as a hung-up tty's do (EIO). Nothing answers again until a new server is made, as a
+  /// replugged adapter is a new device.
+  void UnplugAdapter();
+
  private:
   void Run();
   void Reply(const std::vector<EmulatedServoChain::Reply>& replies, int64_t start_ns);

@@ -260,6 +260,22 @@ TEST_F(DynamixelBridgeTest, AnUnpluggedArmFaultsAndRecoversWhenItAnswersAgain) {
   EXPECT_TRUE(*left->TorqueEnabled(2));
 }
 
+// Its requests cannot be written any more: the bridge must not go on publishing the last
+// positions read as a healthy arm's.
+TEST_F(DynamixelBridgeTest, AnArmWhoseAdapterIsPulledOutFaultsAndItsStateSaysSo) {
+  Start();
+  JointVector target = Pose();
+  RunTicks(3, [&](int) { Send(Command(target)); });
+  ASSERT_EQ(+states_.back().status, +arm_state_t::STATUS_OK);
+  rig_.emulated->UnplugAdapter(ArmRole::kFollower, Side::kLeft);
+  RunTicks(5, [&](int) { Send(Command(target)); });
+  EXPECT_EQ(+states_.back().status, +arm_state_t::STATUS_FAULT);
+  EXPECT_NE(states_.back().status_detail.find("left follower"), std::string::npos)
+      << states_.back().status_detail;
+  dut_->UpdateMetrics();
+  EXPECT_EQ(+Heartbeat().state, +service_heartbeat_t::STATE_DEGRADED);
+}
+
 TEST_F(BridgeTest, ExecutesPolicyChunksAgainstItsOwnTicks) {
   options_.accept_chunks = true;
   options_.chunks.temporal_ensemble = false;

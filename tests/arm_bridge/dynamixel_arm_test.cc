@@ -126,6 +126,25 @@ TEST_F(DynamixelArmTest, AnUnpluggedShadowFaultsAfterMissedReadsAndRecoversWhenB
   EXPECT_TRUE(*chain().TorqueEnabled(3));
 }
 
+// A USB adapter pulled out: the request cannot even be written. Each read is a missed one, the
+// arm faults as for silent servos, and its state keeps the time of the last read that came
+// back, so that nobody takes the last positions for current ones.
+TEST_F(DynamixelArmTest, AnUnpluggedAdapterFaultsTheArmAndItsStateStaysAsLastRead) {
+  ASSERT_TRUE(dut().Configure());
+  ASSERT_TRUE(dut().Activate());
+  ASSERT_TRUE(dut().Read());
+  const int64_t last_read_utime = dut().state().utime;
+  rig_.emulated->UnplugAdapter(ArmRole::kFollower, aloha::Side::kLeft);
+  for (int i = 0; i < Options().fault_after_missed_reads; ++i) {
+    usleep(1000);
+    EXPECT_FALSE(dut().Read());
+  }
+  ASSERT_TRUE(dut().faulted());
+  EXPECT_NE(dut().fault().find("not answering"), std::string::npos) << dut().fault();
+  EXPECT_EQ(dut().state().utime, last_read_utime);
+  EXPECT_GE(dut().bus_counters().port_errors, 1);
+}
+
 TEST_F(DynamixelArmTest, ASingleLostReplyIsRetriedWithoutAFault) {
   ASSERT_TRUE(dut().Configure());
   chain().DropReplies(7, 1);
