@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "services/common/atomic_file.h"
 #include "services/common/build_info.h"
 #include "services/common/episode_files.h"
 #include "services/common/exit_codes.h"
@@ -57,13 +58,7 @@ json ReadJson(const fs::path& path) {
 }
 
 void WriteJsonAtomically(const fs::path& path, const json& value) {
-  const fs::path partial = path.string() + ".partial";
-  {
-    std::ofstream out(partial);
-    out << value.dump(2) << "\n";
-    if (!out) throw std::runtime_error("cannot write " + partial.string());
-  }
-  fs::rename(partial, path);
+  WriteFileAtomically(path, value.dump(2) + "\n");
 }
 
 std::string LogPath(const Protocol& protocol, const Stage& stage, const std::string& suffix = "") {

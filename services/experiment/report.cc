@@ -272,8 +272,13 @@ void WriteReport(const Protocol& protocol) {
         std::map<std::string, double> intensity;
         for (const fs::path& trace : traces) {
           const std::string text = ReadText(trace);
-          drifts.push_back(DriftOfTrace(text));
-          const IntensityFigures f = IntensityOfTrace(text);
+          IntensityFigures f;
+          try {
+            drifts.push_back(DriftOfTrace(text));
+            f = IntensityOfTrace(text);
+          } catch (const std::runtime_error& error) {
+            throw std::runtime_error(trace.string() + ": " + error.what());
+          }
           for (size_t m = 0; m < f.modalities.size(); ++m) {
             intensity[f.modalities[m]] += f.mean[m] / static_cast<double>(traces.size());
           }

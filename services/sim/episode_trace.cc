@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "services/common/atomic_file.h"
 #include "services/common/channels.h"
 #include "services/sim/camera_projection.h"
 
@@ -135,9 +136,7 @@ void EpisodeTracer::WriteEpisode(const std::string& dir) {
     }
     root["ticks"].push_back(j);
   }
-  const fs::path path = fs::path(dir) / "trace.json";
-  std::ofstream(path.string() + ".partial") << root.dump() << "\n";
-  fs::rename(path.string() + ".partial", path);
+  WriteFileAtomically(fs::path(dir) / "trace.json", root.dump() + "\n");
 }
 
 }  // namespace msact::sim

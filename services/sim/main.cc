@@ -10,6 +10,7 @@
 #include <string>
 
 #include "services/arm_control/gate_flags.h"
+#include "services/common/atomic_file.h"
 #include "services/common/build_info.h"
 #include "services/common/exit_codes.h"
 #include "services/common/flag_vocabulary.h"
@@ -160,9 +161,7 @@ int Eval(const Flags& f) {
             (std::filesystem::path(f.trace_dir) / ("episode_" + std::to_string(seed))).string());
       }
       if (!kept.empty()) {
-        const std::filesystem::path partial = kept.string() + ".partial";
-        std::ofstream(partial) << EpisodeToJson(outcomes.back()) << "\n";
-        std::filesystem::rename(partial, kept);
+        WriteFileAtomically(kept, EpisodeToJson(outcomes.back()) + "\n");
       }
     }
     progress.Update(i + 1, "last: stage " + std::to_string(outcomes.back().max_stage));

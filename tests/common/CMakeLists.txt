@@ -1,5 +1,6 @@
 msact_add_test(NAME common_unit_test
   SOURCES
+    atomic_file_test.cc
     channels_test.cc
     checkpoint_dir_test.cc
     clock_test.cc

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "services/common/atomic_file.h"
 #include "services/common/line_plot.h"
 #include "services/common/metrics_csv.h"
 
@@ -18,12 +19,11 @@ TrainingLog::TrainingLog(const std::filesystem::path& out_dir,
     for (const MetricsRow& row : MetricsRow::ReadAll(in)) {
       if (row.step <= *resumed_at_step) kept += row.Format() + '\n';
     }
-    const std::filesystem::path partial = csv_path_.string() + ".partial";
-    std::ofstream out(partial, std::ios::trunc);
-    out << kept;
-    out.close();
-    // A full disk keeps the CSV as it was, extra rows and all, rather than a truncated one.
-    if (out) std::filesystem::rename(partial, csv_path_);
+    try {
+      WriteFileAtomically(csv_path_, kept);
+    } catch (const FileWriteError&) {
+      // A full disk keeps the CSV as it was, extra rows and all, rather than a truncated one.
+    }
   }
   csv_.open(csv_path_, keep ? std::ios::app : std::ios::trunc);
   if (!keep) csv_ << MetricsRow::kHeader << '\n' << std::flush;
