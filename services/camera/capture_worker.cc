@@ -73,11 +73,11 @@ void CaptureWorker::Run() {
       const ReadResult result = source_->Read(&frame);
       switch (result.status) {
         case ReadStatus::kFrame:
-          OnFrame(&frame);
-          break;
         case ReadStatus::kTimeout:
+          // Frames that cannot be used (wrong size, bad JPEG) are no better than none.
+          if (result.status == ReadStatus::kFrame) OnFrame(&frame);
           if (clock_->MonotonicNs() - last_activity_ns_ > options_.stall_timeout_us * 1000) {
-            Fail("no frame for " + std::to_string(options_.stall_timeout_us / 1000) + " ms");
+            Fail("no usable frame for " + std::to_string(options_.stall_timeout_us / 1000) + " ms");
           }
           break;
         case ReadStatus::kDeviceError:
@@ -96,10 +96,7 @@ void CaptureWorker::Run() {
 
 void CaptureWorker::OnFrame(CapturedFrame* frame) {
   const int64_t read_ns = clock_->MonotonicNs();
-  last_activity_ns_ = read_ns;
-  last_frame_ns_ = read_ns;
   ++captured_;
-  backoff_.Reset();
   if (!frame->device_timestamp) ++estimated_timestamps_;
   if (has_index_ && frame->frame_index > last_index_ + 1) {
     device_gap_frames_ += frame->frame_index - last_index_ - 1;
@@ -119,6 +116,9 @@ void CaptureWorker::OnFrame(CapturedFrame* frame) {
     }
     return;
   }
+  last_activity_ns_ = read_ns;
+  last_frame_ns_ = read_ns;
+  backoff_.Reset();
   std::lock_guard<std::mutex> lock(mutex_);
   if (slot_) ++overwritten_;
   slot_ = std::move(ready);

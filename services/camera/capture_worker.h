@@ -56,7 +56,7 @@ struct CaptureCounters {
   int64_t device_errors = 0;         ///< failed reads and stalls that closed the device
   int64_t reopens = 0;               ///< successful re-opens after a failure
   int64_t cpu_ns = 0;                ///< [ns] CPU time of the capture thread
-  int64_t last_frame_ns = 0;         ///< [monotonic ns] when the newest frame was read
+  int64_t last_frame_ns = 0;         ///< [monotonic ns] when the newest usable frame was read
 };
 
 /// Where the capture thread is.
@@ -125,7 +125,7 @@ class CaptureWorker {
   RateLimitedLog error_log_;      // capture thread only
   bool open_ = true;              // capture thread only
   int64_t next_open_ns_ = 0;      // capture thread only
-  int64_t last_activity_ns_ = 0;  // capture thread only: last frame or (re-)open
+  int64_t last_activity_ns_ = 0;  // capture thread only: last usable frame or (re-)open
   bool has_index_ = false;        // capture thread only
   int64_t last_index_ = 0;        // capture thread only
 

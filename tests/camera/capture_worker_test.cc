@@ -89,6 +89,21 @@ TEST_F(CaptureWorkerTest, ASilentDeviceIsClosedAndReopenedWithBackoff) {
   EXPECT_GE(control_.opens.load(), 2);
 }
 
+// Frames keep coming, but none can be used: that is no better than none, and the device is
+// closed and opened again as a silent one is.
+TEST_F(CaptureWorkerTest, ADeviceThatSendsOnlyUnusableFramesIsReopened) {
+  auto dut = Start(100, /*stall_timeout_us=*/100'000);
+  ASSERT_TRUE(WaitFor([&] { return dut->counters().captured >= 3; }));
+  control_.mode = ScriptMode::kGarbage;
+  ASSERT_TRUE(WaitFor([&] { return dut->counters().device_errors >= 1; }));
+  EXPECT_GE(dut->counters().corrupt_frames, 5);
+  EXPECT_GE(control_.closes.load(), 1);
+  control_.mode = ScriptMode::kDeliver;
+  ASSERT_TRUE(WaitFor([&] {
+    return dut->counters().reopens >= 1 && dut->status().state == CaptureState::kStreaming;
+  }));
+}
+
 TEST_F(CaptureWorkerTest, AnUnpluggedDeviceIsRetriedUntilItIsBack) {
   auto dut = Start(100, 10'000'000);
   ASSERT_TRUE(WaitFor([&] { return dut->counters().captured >= 3; }));

@@ -46,6 +46,7 @@ ReadResult ScriptedSource::Read(CapturedFrame* frame) {
     case ScriptMode::kEnd:
       return {ReadStatus::kEndOfStream, "scripted end"};
     case ScriptMode::kDeliver:
+    case ScriptMode::kGarbage:
       break;
   }
   const int64_t frame_ns = pacer_.WaitNextFrameNs();
@@ -66,6 +67,7 @@ ReadResult ScriptedSource::Read(CapturedFrame* frame) {
     frame->format = PixelFormat::kBgr8;
     frame->data = std::move(image.data);
   }
+  if (control_->mode == ScriptMode::kGarbage) frame->data.resize(frame->data.size() / 2);
   ++control_->frames;
   return {};
 }

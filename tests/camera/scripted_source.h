@@ -19,6 +19,7 @@ enum class ScriptMode {
   kStall,      ///< Read() waits a little and returns kTimeout (a silent camera)
   kUnplugged,  ///< Read() fails with kDeviceError, Open() throws CameraError
   kEnd,        ///< Read() returns kEndOfStream
+  kGarbage,    ///< a frame every period, of bytes no encoder can use (half a frame's)
 };
 
 /// Shared between the test and the source (owned by the test, outlives the source).
