@@ -1,5 +1,8 @@
 #include "services/policy/model/checkpoint.h"
 
+#include <fcntl.h>
+#include <stdio.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -188,7 +191,14 @@ void SaveCheckpoint(const std::string& dir, MsactModel& model, const NormStats& 
     }
     WriteTextFile(partial / kTrainingStateFile, s.dump(2));
   }
-  fs::remove_all(final_dir, ec);
+  // An existing checkpoint (final/ written again by a resumed run) is swapped with the new one
+  // in one step: a kill at any moment leaves a whole checkpoint under the name.
+  if (fs::exists(final_dir) &&
+      renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, final_dir.c_str(), RENAME_EXCHANGE) == 0) {
+    fs::remove_all(partial, ec);  // now the old one
+    return;
+  }
+  fs::remove_all(final_dir, ec);  // a file system without RENAME_EXCHANGE
   fs::rename(partial, final_dir, ec);
   if (ec) throw CheckpointError("cannot rename " + partial.string() + ": " + ec.message());
 }

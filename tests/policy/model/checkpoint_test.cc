@@ -75,6 +75,13 @@ TEST_F(CheckpointTest, SaveThenLoadGivesIdenticalOutputs) {
   EXPECT_TRUE(torch::equal(expected.future_points[0], actual.future_points[0]));
   const torch::Tensor a = DenormaliseActions(dut.stats, actual.actions);
   EXPECT_TRUE(torch::allclose(a.select(2, 1), actual.actions.select(2, 1) * 0.6 + 0.4));
+
+  // Saved again under the same name (final/ of a resumed run): the new one replaces it whole.
+  NormStats other = stats_;
+  other.action_std = {7.0f, 8.0f};
+  SaveCheckpoint(Path("ckpt"), model, other);
+  EXPECT_FALSE(fs::exists(Path("ckpt.partial")));
+  EXPECT_EQ(LoadCheckpoint(Path("ckpt"), torch::kCPU).stats.action_std, other.action_std);
 }
 
 TEST_F(CheckpointTest, RefusesMissingFilesOtherVariantsAndMismatchedShapes) {
