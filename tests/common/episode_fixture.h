@@ -70,6 +70,13 @@ class EpisodeFileTest : public ::testing::Test {
     }
   }
 
+  // A closed episode of ticks [0, ticks) at `path`.
+  static void WriteEpisode(const std::string& path, ImageStorage storage, int ticks) {
+    EpisodeWriter writer(path, Layout(storage), EpisodeMetadata{});
+    AppendTicks(&writer, 0, ticks);
+    writer.Close();
+  }
+
   std::string Path(const std::string& name) const { return dir_ / name; }
 
   testing::ScopedTempDir dir_{"msact_episode_file"};

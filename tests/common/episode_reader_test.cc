@@ -30,11 +30,7 @@ using EpisodeReaderTest = EpisodeFileTest;
 // act-plus-plus expects; an ordinary decoder sees red and blue swapped.
 TEST_F(EpisodeReaderTest, JpegFramesFollowAlohasColoursSoCv2DecodesTheRgbArray) {
   const std::string path = Path("episode_3.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 3);
-    dut.Close();
-  }
+  WriteEpisode(path, ImageStorage::kJpeg, 3);
   EpisodeReader reader(path);
   EXPECT_EQ(reader.layout().jpeg_colour, JpegColour::kAloha);
   const std::vector<uint8_t> stored = reader.ReadStoredFrame("top", 2);
@@ -54,11 +50,7 @@ TEST_F(EpisodeReaderTest, JpegFramesFollowAlohasColoursSoCv2DecodesTheRgbArray) 
 // attributes at all) are ALOHA's; msact's format 1 wrote standard colours.
 TEST_F(EpisodeReaderTest, CompressedFilesWithoutAColourAttributeAreReadByWhoWroteThem) {
   const std::string path = Path("episode_4.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 2);
-    dut.Close();
-  }
+  WriteEpisode(path, ImageStorage::kJpeg, 2);
   SilenceHdf5Errors();
   const auto remove_attribute = [&](const char* name) {
     H5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
@@ -76,11 +68,7 @@ TEST_F(EpisodeReaderTest, CompressedFilesWithoutAColourAttributeAreReadByWhoWrot
 
 TEST_F(EpisodeReaderTest, TruncatedFileIsReportedWithItsName) {
   const std::string path = Path("episode_3.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 100);
-    dut.Close();
-  }
+  WriteEpisode(path, ImageStorage::kRaw, 100);
   fs::resize_file(path, fs::file_size(path) / 2);
   try {
     EpisodeReader reader(path);
@@ -189,11 +177,7 @@ void RewriteImages(const std::string& path, const std::string& name,
 // its own frames (or short of them) by every reader of the file.
 TEST_F(EpisodeReaderTest, CamerasOfDifferentSizesAreRefusedWithTheirSizes) {
   const std::string path = Path("episode_0.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kRaw), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 3);
-    dut.Close();
-  }
+  WriteEpisode(path, ImageStorage::kRaw, 3);
   RewriteImages(path, "/observations/images/front",
                 [](std::vector<uint8_t>* b) { std::fill(b->begin(), b->end(), 7); },
                 {3, kHeight / 2, kWidth / 2, 3});
@@ -211,11 +195,7 @@ TEST_F(EpisodeReaderTest, CamerasOfDifferentSizesAreRefusedWithTheirSizes) {
 
 TEST_F(EpisodeReaderTest, AFirstFrameThatIsNoJpegIsAFormatErrorNamingTheFile) {
   const std::string path = Path("episode_0.hdf5");
-  {
-    EpisodeWriter dut(path, Layout(ImageStorage::kJpeg), EpisodeMetadata{});
-    AppendTicks(&dut, 0, 3);
-    dut.Close();
-  }
+  WriteEpisode(path, ImageStorage::kJpeg, 3);
   RewriteImages(path, "/observations/images/top",
                 [](std::vector<uint8_t>* b) { std::fill(b->begin(), b->end(), 0); });
   try {
