@@ -19,7 +19,6 @@ file(WRITE "${schema_header}.tmp" "${schema_text}")
 file(COPY_FILE "${schema_header}.tmp" "${schema_header}" ONLY_IF_DIFFERENT)
 
 add_library(msact_common
-  atomic_file.cc
   checkpoint_dir.cc
   clock.cc
   episode_files.cc

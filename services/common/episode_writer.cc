@@ -9,6 +9,7 @@
 #include <cstring>
 #include <optional>
 
+#include "services/common/atomic_file.h"
 #include "services/common/episode_files.h"
 #include "services/common/episode_hdf5.h"
 #include "services/common/episode_io.h"
@@ -80,19 +81,6 @@ class RowAppender {
   std::vector<hsize_t> dims_;
   bool grow_last_dim_ = false;
 };
-
-void FsyncPath(const std::string& path, int flags) {
-  const int fd = ::open(path.c_str(), flags);
-  if (fd < 0) return;
-  ::fsync(fd);
-  ::close(fd);
-}
-
-std::string ParentDirectory(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  return slash == 0 ? "/" : path.substr(0, slash);
-}
 
 }  // namespace
 
@@ -422,7 +410,7 @@ void EpisodeWriter::Close(const EpisodeMetadata* final_metadata) {
   const herr_t closed = impl.CloseFile();
   if (closed < 0) throw EpisodeWriteError(partial + ": close failed: " + Hdf5ErrorMessage());
   // The rename is the commit point: make the data durable first, then the directory entry.
-  FsyncPath(partial, O_RDONLY);
+  SyncToDisk(partial);
   // Never over an existing episode (another writer's, or one a corrupted index pointed at):
   // the partial then stays, complete and repairable, beside it.
   if (renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, path_.c_str(), RENAME_NOREPLACE) != 0) {
@@ -440,7 +428,9 @@ void EpisodeWriter::Close(const EpisodeMetadata* final_metadata) {
     }
     std::remove(partial.c_str());
   }
-  FsyncPath(ParentDirectory(path_), O_RDONLY | O_DIRECTORY);
+  SyncToDisk(std::filesystem::path(path_).parent_path().empty()
+                 ? std::filesystem::path(".")
+                 : std::filesystem::path(path_).parent_path());
   impl.lock.reset();
 }
 

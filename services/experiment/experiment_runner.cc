@@ -205,7 +205,7 @@ const char* StageStateName(StageStatus::State state) {
 }
 
 std::string NewestCheckpoint(const std::string& run_dir) {
-  static const std::regex kStep(R"(step_(\d+))");
+  static const std::regex kStep(R"(step_(\d{1,18}))");  // stoll never overflows
   std::string newest;
   int64_t newest_step = -1;
   std::error_code ec;

@@ -55,8 +55,9 @@ TEST_F(ExperimentRunnerTest, TrainingResumesFromTheNewestFinishedCheckpoint) {
   Checkpoint(run, "step_00000010", true);
   Checkpoint(run, "step_00000200", true);
   Checkpoint(run, "step_00000030", true);
-  Checkpoint(run, "step_00000400", false);         // killed while saving it
-  Checkpoint(run, "step_00000500.partial", true);  // still being written
+  Checkpoint(run, "step_00000400", false);             // killed while saving it
+  Checkpoint(run, "step_00000500.partial", true);      // still being written
+  Checkpoint(run, "step_99999999999999999999", true);  // no step a run writes; beyond int64
   EXPECT_EQ(NewestCheckpoint(run.string()), (run / "checkpoints/step_00000200").string());
 }
 

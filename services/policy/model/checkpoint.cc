@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/common/atomic_file.h"
+
 namespace msact::policy {
 namespace {
 
@@ -191,16 +193,21 @@ void SaveCheckpoint(const std::string& dir, MsactModel& model, const NormStats& 
     }
     WriteTextFile(partial / kTrainingStateFile, s.dump(2));
   }
+  // On disk before it takes the name: a power cut must not leave a checkpoint of empty files.
+  for (const auto& file : fs::directory_iterator(partial, ec)) SyncToDisk(file.path());
+  SyncToDisk(partial);
   // An existing checkpoint (final/ written again by a resumed run) is swapped with the new one
   // in one step: a kill at any moment leaves a whole checkpoint under the name.
   if (fs::exists(final_dir) &&
       renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, final_dir.c_str(), RENAME_EXCHANGE) == 0) {
     fs::remove_all(partial, ec);  // now the old one
+    SyncToDisk(final_dir.parent_path());
     return;
   }
   fs::remove_all(final_dir, ec);  // a file system without RENAME_EXCHANGE
   fs::rename(partial, final_dir, ec);
   if (ec) throw CheckpointError("cannot rename " + partial.string() + ": " + ec.message());
+  SyncToDisk(final_dir.parent_path());
 }
 
 LoadedCheckpoint LoadCheckpoint(const std::string& dir, torch::Device device,
