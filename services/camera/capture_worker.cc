@@ -73,9 +73,10 @@ void CaptureWorker::Run() {
       const ReadResult result = source_->Read(&frame);
       switch (result.status) {
         case ReadStatus::kFrame:
-        case ReadStatus::kTimeout:
+          OnFrame(&frame);
           // Frames that cannot be used (wrong size, bad JPEG) are no better than none.
-          if (result.status == ReadStatus::kFrame) OnFrame(&frame);
+          [[fallthrough]];
+        case ReadStatus::kTimeout:
           if (clock_->MonotonicNs() - last_activity_ns_ > options_.stall_timeout_us * 1000) {
             Fail("no usable frame for " + std::to_string(options_.stall_timeout_us / 1000) + " ms");
           }

@@ -30,6 +30,12 @@ inline void SyncToDisk(const std::filesystem::path& path) {
   ::close(fd);
 }
 
+/// SyncToDisk of the directory that holds `path` (the working directory for a bare name): after
+/// a rename to `path`, so that the new name survives a power cut.
+inline void SyncParentDirectory(const std::filesystem::path& path) {
+  SyncToDisk(path.has_parent_path() ? path.parent_path() : std::filesystem::path("."));
+}
+
 /// Replaces `path` with `text` so that a reader, or the next run after a kill, a full disk or a
 /// power cut, finds the old file or the new one and never part of either: the text goes to
 /// `path`.partial, which is synced to disk and then renamed over `path`. A write that fails
@@ -62,7 +68,7 @@ inline void WriteFileAtomically(const std::filesystem::path& path, const std::st
   }
   if (::close(fd) != 0) fail("close", errno);
   if (::rename(partial.c_str(), path.c_str()) != 0) fail("rename", errno);
-  SyncToDisk(path.has_parent_path() ? path.parent_path() : ".");
+  SyncParentDirectory(path);
 }
 
 }  // namespace msact

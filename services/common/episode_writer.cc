@@ -428,9 +428,7 @@ void EpisodeWriter::Close(const EpisodeMetadata* final_metadata) {
     }
     std::remove(partial.c_str());
   }
-  SyncToDisk(std::filesystem::path(path_).parent_path().empty()
-                 ? std::filesystem::path(".")
-                 : std::filesystem::path(path_).parent_path());
+  SyncParentDirectory(path_);
   impl.lock.reset();
 }
 

@@ -201,13 +201,12 @@ void SaveCheckpoint(const std::string& dir, MsactModel& model, const NormStats& 
   if (fs::exists(final_dir) &&
       renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, final_dir.c_str(), RENAME_EXCHANGE) == 0) {
     fs::remove_all(partial, ec);  // now the old one
-    SyncToDisk(final_dir.parent_path());
-    return;
+  } else {
+    fs::remove_all(final_dir, ec);  // none there yet, or a file system without RENAME_EXCHANGE
+    fs::rename(partial, final_dir, ec);
+    if (ec) throw CheckpointError("cannot rename " + partial.string() + ": " + ec.message());
   }
-  fs::remove_all(final_dir, ec);  // a file system without RENAME_EXCHANGE
-  fs::rename(partial, final_dir, ec);
-  if (ec) throw CheckpointError("cannot rename " + partial.string() + ": " + ec.message());
-  SyncToDisk(final_dir.parent_path());
+  SyncParentDirectory(final_dir);
 }
 
 LoadedCheckpoint LoadCheckpoint(const std::string& dir, torch::Device device,
